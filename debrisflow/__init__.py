@@ -1,0 +1,8 @@
+"""debrisflow: a two-phase depth-integrated SPH model of debris flows.
+
+Grains and pore water are two sets of SPH particles (Pastor et al. 2017).
+Run a case from the shell with ``debrisflow run case.yaml``; from Python use
+:mod:`debrisflow.api`.
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,5 @@
+"""``python -m debrisflow`` = the ``debrisflow`` command."""
+
+from debrisflow.cli import main
+
+main()

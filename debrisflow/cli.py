@@ -1,0 +1,182 @@
+"""The ``debrisflow`` command line.
+
+    debrisflow init case.yaml                 write a commented template case
+    debrisflow run case.yaml --set time.end=2 run it
+    debrisflow postprocess results/           redo the report and plots
+
+Exit codes: 0 success; 1 the run failed; 2 bad input (case file, override,
+missing results: the message is printed, no traceback); 3 ``postprocess`` on
+a run marked incomplete; 130 interrupted (Ctrl-C).
+
+Only light modules are imported at the top so that ``debrisflow --help`` is
+quick; the engine (numba) is imported by the ``run`` command itself.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import sys
+from typing import List, Optional
+
+import typer
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INCOMPLETE = 3
+EXIT_INTERRUPTED = 130
+
+app = typer.Typer(
+    name="debrisflow",
+    help="Two-phase SPH simulation of debris flows (grains and pore water as two particle sets).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_show_locals=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _err(message: str) -> None:
+    typer.echo(message, err=True)
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        from debrisflow import __version__
+
+        typer.echo(f"debrisflow {__version__}")
+        raise typer.Exit(EXIT_OK)
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version_callback, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """Two-phase SPH simulation of debris flows.
+
+    Start with `debrisflow init case.yaml`, edit it, then `debrisflow run case.yaml`.
+    """
+
+
+# ---------------------------------------------------------------------- run
+@app.command()
+def run(
+    case: pathlib.Path = typer.Argument(..., metavar="CASE", help="The case file (YAML).", show_default=False),
+    set_: Optional[List[str]] = typer.Option(
+        None, "--set", "-s", metavar="KEY=VALUE",
+        help="Override a case value, e.g. --set time.end=2 --set numerics.particle_spacing=0.05 "
+        "--set initial.0.height=3 (repeatable; values are YAML).",
+    ),
+    output: Optional[pathlib.Path] = typer.Option(
+        None, "--output", "-o", help="Output directory (default: output.directory of the case, "
+        "relative to the case file).",
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+) -> None:
+    """Run a case and write its results, report and plots."""
+    from debrisflow.config.loader import CaseError
+
+    overrides = list(set_ or [])
+    loaded = None
+    try:
+        from debrisflow import api
+
+        loaded = api.load_case(case, overrides)
+        result = api.run_case(loaded, output=output, progress=not quiet)
+    except CaseError as exc:
+        _err(str(exc))
+        raise typer.Exit(EXIT_BAD_INPUT)
+    except KeyboardInterrupt:
+        where = output if output is not None else (loaded.output_dir if loaded is not None else None)
+        _err(f"interrupted: results marked incomplete in {where}" if where else "interrupted")
+        raise typer.Exit(EXIT_INTERRUPTED)
+
+    status = str(getattr(result, "status", "failed"))
+    message = str(getattr(result, "message", "") or "")
+    out_dir = getattr(result, "output_dir", None)
+    lines = [f"status: {status}" + (f" ({message})" if message else ""), f"output: {out_dir}"]
+    if status in ("complete", "stopped_at_rest"):
+        typer.echo("\n".join(lines))
+        raise typer.Exit(EXIT_OK)
+    _err("\n".join(lines))
+    raise typer.Exit(EXIT_INTERRUPTED if status == "interrupted" else EXIT_FAILED)
+
+
+# --------------------------------------------------------------------- init
+@app.command()
+def init(
+    path: Optional[pathlib.Path] = typer.Argument(
+        None, metavar="PATH", help="Where to write the case (a file, or a folder to write case.yaml into).",
+        show_default=False,
+    ),
+    case: Optional[str] = typer.Option(
+        None, "--case", "-c", metavar="NAME",
+        help="Write this shipped case instead of the template, e.g. paper/dambreak_4_2_drag.",
+    ),
+    list_: bool = typer.Option(False, "--list", "-l", help="List the shipped cases and exit."),
+    force: bool = typer.Option(False, "--force", "-f", help="Overwrite an existing file."),
+) -> None:
+    """Write a commented template case (or a shipped case) to PATH."""
+    from debrisflow.config.loader import CaseError
+    from debrisflow.config.templates import list_shipped_cases, write_template
+
+    if list_:
+        cases = list_shipped_cases()
+        width = max(len(c.name) for c in cases)
+        for c in cases:
+            typer.echo(f"{c.name:<{width}}  {c.title}".rstrip())
+        raise typer.Exit(EXIT_OK)
+    if path is None:
+        _err("give the PATH to write, e.g. `debrisflow init case.yaml` (or --list)")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    try:
+        written = write_template(path, case, force=force)
+    except CaseError as exc:
+        _err(str(exc))
+        raise typer.Exit(EXIT_BAD_INPUT)
+    typer.echo(f"wrote {written}")
+    typer.echo(f"next: edit it, then `debrisflow run {written}`")
+
+
+# -------------------------------------------------------------- postprocess
+@app.command()
+def postprocess(
+    output_dir: pathlib.Path = typer.Argument(..., metavar="OUTPUT_DIR", help="The output directory of a run.", show_default=False),
+) -> None:
+    """Rebuild the report and plots of a finished run from its files."""
+    from debrisflow.config.loader import CaseError
+
+    if not output_dir.is_dir():
+        what = "does not exist" if not output_dir.exists() else "is not a directory"
+        _err(f"no results: {output_dir} {what}")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    try:
+        from debrisflow import api
+
+        result = api.postprocess(output_dir)
+    except (CaseError, FileNotFoundError) as exc:
+        _err(f"no results in {output_dir}: {exc}")
+        raise typer.Exit(EXIT_BAD_INPUT)
+
+    for label, paths in (("report", getattr(result, "report_paths", ())),
+                         ("plot", getattr(result, "plot_paths", ()))):
+        for p in paths or ():
+            typer.echo(f"{label}: {p}")
+    message = str(getattr(result, "message", "") or "")
+    if message:
+        typer.echo(message)
+    if not getattr(result, "complete", False):
+        _err(f"warning: the run in {output_dir} is marked INCOMPLETE (interrupted or failed); "
+             "the report and plots describe a partial run")
+        raise typer.Exit(EXIT_INCOMPLETE)
+
+
+def main(argv: Optional[List[str]] = None) -> None:
+    """Console-script entry point (``debrisflow = debrisflow.cli:main``)."""
+    app(args=argv, prog_name="debrisflow")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main(sys.argv[1:])

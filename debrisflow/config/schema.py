@@ -1,0 +1,413 @@
+"""The case-file schema (pydantic v2).
+
+Every field states its unit and default in its description; unknown keys are
+errors (``extra="forbid"``); physical laws are discriminated unions keyed by
+``law`` (drag, basal friction) or ``type``/``shape`` (bed, walls, regions).
+This module only describes and validates: a lowering step (``debrisflow.setup``)
+turns a validated :class:`Case` into plain arrays and floats for the engine.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, List, Literal, Optional, Union
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+G_DEFAULT = 9.81
+
+
+class Strict(BaseModel):
+    """Base: unknown keys are errors, assignment is validated."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+# --------------------------------------------------------------------------- bed
+class HorizontalBed(Strict):
+    type: Literal["horizontal"] = Field("horizontal", description="A flat, horizontal bed (z = 0).")
+
+
+class InclinedPlaneBed(Strict):
+    type: Literal["inclined_plane"] = Field(
+        description="A plane bed inclined at `angle_deg`. Case coordinates are then "
+        "measured along the slope (x down the steepest descent when "
+        "direction_deg = 0) and heights normal to it (Savage-Hutter frame)."
+    )
+    angle_deg: float = Field(
+        ge=0.0, lt=90.0, description="Slope angle theta (deg), 0 <= theta < 90. Required."
+    )
+    direction_deg: float = Field(
+        0.0,
+        description="Downslope direction (deg, counter-clockwise from +x). "
+        "In 1D only 0 (downhill towards +x) or 180 (towards -x). Default 0.",
+    )
+
+
+Bed = Annotated[Union[HorizontalBed, InclinedPlaneBed], Field(discriminator="type")]
+
+
+# ----------------------------------------------------------------------- phases
+class CoulombFriction(Strict):
+    law: Literal["coulomb"] = Field(description="Coulomb basal friction tau = tan(phi_b) sigma_n.")
+    friction_angle_deg: float = Field(
+        ge=0.0, lt=90.0, description="Basal friction angle phi_b (deg), 0 <= phi_b < 90. Required."
+    )
+
+
+class VoellmyFriction(Strict):
+    law: Literal["voellmy"] = Field(
+        description="Voellmy: tau = tan(phi_b) sigma_n + rho_s g |v|^2 / xi."
+    )
+    friction_angle_deg: float = Field(ge=0.0, lt=90.0, description="Coulomb part phi_b (deg). Required.")
+    turbulence: float = Field(gt=0.0, description="Turbulent coefficient xi (m/s^2), > 0. Required.")
+
+
+class NoFriction(Strict):
+    law: Literal["none"] = Field("none", description="No basal shear on this phase.")
+
+
+SolidBasal = Annotated[
+    Union[CoulombFriction, VoellmyFriction, NoFriction], Field(discriminator="law")
+]
+
+
+class ManningFriction(Strict):
+    law: Literal["manning"] = Field(description="Manning: tau = rho_w g n_M^2 |v| v / h^(1/3).")
+    coefficient: float = Field(gt=0.0, description="Manning's n_M (s/m^(1/3)), > 0. Required.")
+
+
+FluidBasal = Annotated[Union[NoFriction, ManningFriction], Field(discriminator="law")]
+
+
+class SolidPhase(Strict):
+    density: float = Field(gt=0.0, description="Grain density rho_s (kg/m^3), > 0. Required.")
+    basal: SolidBasal = Field(
+        default_factory=NoFriction,
+        description="Basal shear law of the solid: coulomb | voellmy | none. Default none.",
+    )
+    basal_normal_stress: Literal["effective", "total"] = Field(
+        "effective",
+        description="Normal stress in the basal friction: 'effective' = (rho_s - rho_w) g_n h_s "
+        "(buoyant grains, the paper's section 2.6) or 'total' = rho_s g_n h_s. Without a fluid "
+        "phase both are rho_s g_n h_s. Default effective.",
+    )
+
+
+class FluidPhase(Strict):
+    density: float = Field(gt=0.0, description="Pore-fluid density rho_w (kg/m^3), > 0. Required.")
+    basal: FluidBasal = Field(
+        default_factory=NoFriction,
+        description="Basal shear law of the fluid: none (inviscid, the paper) | manning. Default none.",
+    )
+
+
+class Phases(Strict):
+    solid: Optional[SolidPhase] = Field(None, description="The grains. Omit for a pure-fluid flow.")
+    fluid: Optional[FluidPhase] = Field(None, description="The pore fluid. Omit for a dry granular flow.")
+
+    @model_validator(mode="after")
+    def _one_phase(self):
+        if self.solid is None and self.fluid is None:
+            raise ValueError("at least one of 'solid' and 'fluid' must be given")
+        if self.solid is not None and self.fluid is not None:
+            if self.fluid.density >= self.solid.density:
+                raise ValueError(
+                    f"fluid density {self.fluid.density} must be below the grain density "
+                    f"{self.solid.density} (kg/m^3)"
+                )
+        return self
+
+
+# ------------------------------------------------------------------------- drag
+class NoDrag(Strict):
+    law: Literal["none"] = Field("none", description="No interphase drag: the phases move independently.")
+
+
+class DarcyDrag(Strict):
+    law: Literal["darcy"] = Field(description="Darcy drag C_d = n^2 mu_w / k (Pa s/m^2).")
+    permeability: float = Field(gt=0.0, description="Intrinsic permeability k (m^2), > 0. Required.")
+    viscosity: float = Field(1.0e-3, gt=0.0, description="Fluid dynamic viscosity mu_w (Pa s), > 0. Default 1e-3.")
+
+
+class AndersonDrag(Strict):
+    law: Literal["anderson"] = Field(
+        description="Anderson drag C_d = n (1-n) (rho_s - rho_w) g / (V_T n^m)."
+    )
+    terminal_velocity: float = Field(gt=0.0, description="Terminal velocity V_T (m/s), > 0. Required.")
+    exponent: float = Field(1.0, ge=0.0, description="Exponent m (-), >= 0. Default 1.")
+
+
+Drag = Annotated[Union[NoDrag, DarcyDrag, AndersonDrag], Field(discriminator="law")]
+
+
+# ------------------------------------------------------------- initial regions
+class Interval(Strict):
+    shape: Literal["interval"] = Field(description="1D interval [x_min, x_max] (m).")
+    x_min: float = Field(description="Left end (m). Required.")
+    x_max: float = Field(description="Right end (m), > x_min. Required.")
+
+    @model_validator(mode="after")
+    def _order(self):
+        if not self.x_max > self.x_min:
+            raise ValueError(f"x_max ({self.x_max}) must be greater than x_min ({self.x_min})")
+        return self
+
+
+class Rectangle(Strict):
+    shape: Literal["rectangle"] = Field(description="2D axis-aligned rectangle (m).")
+    x_min: float = Field(description="(m). Required.")
+    x_max: float = Field(description="(m), > x_min. Required.")
+    y_min: float = Field(description="(m). Required.")
+    y_max: float = Field(description="(m), > y_min. Required.")
+
+    @model_validator(mode="after")
+    def _order(self):
+        if not (self.x_max > self.x_min and self.y_max > self.y_min):
+            raise ValueError("need x_max > x_min and y_max > y_min")
+        return self
+
+
+class Polygon(Strict):
+    shape: Literal["polygon"] = Field(description="2D simple polygon, vertices [[x, y], ...] (m).")
+    vertices: List[List[float]] = Field(min_length=3, description="At least 3 [x, y] pairs (m). Required.")
+
+    @model_validator(mode="after")
+    def _pairs(self):
+        for v in self.vertices:
+            if len(v) != 2:
+                raise ValueError(f"each vertex must be [x, y], got {v}")
+        return self
+
+
+class Disk(Strict):
+    shape: Literal["disk"] = Field(description="2D disk (m); particles on concentric rings.")
+    center: List[float] = Field(description="[x, y] of the centre (m). Required.", min_length=2, max_length=2)
+    radius: float = Field(gt=0.0, description="Radius (m), > 0. Required.")
+
+
+Shape = Annotated[Union[Interval, Rectangle, Polygon, Disk], Field(discriminator="shape")]
+
+
+class Region(Strict):
+    """A region of initial mass: either (height, porosity) or (h_s, h_w)."""
+
+    region: Shape = Field(description="Where the mass is: interval (1D), rectangle/polygon/disk (2D).")
+    height: Optional[float] = Field(None, ge=0.0, description="Total flow depth h (m), with `porosity`.")
+    porosity: Optional[float] = Field(
+        None, ge=0.0, le=1.0, description="Porosity n = h_w / h (-), 0..1, with `height`."
+    )
+    h_s: Optional[float] = Field(None, ge=0.0, description="Solid height h_s (m), with `h_w`.")
+    h_w: Optional[float] = Field(None, ge=0.0, description="Fluid height h_w (m), with `h_s`.")
+    velocity: Optional[List[float]] = Field(
+        None, description="Initial velocity of both phases, one component per dimension (m/s). Default 0."
+    )
+    profile: Literal["uniform", "paraboloid"] = Field(
+        "uniform",
+        description="Height profile: uniform, or paraboloid h (1 - r^2/R^2) over a disk (V6). Default uniform.",
+    )
+
+    @model_validator(mode="after")
+    def _heights(self):
+        a = self.height is not None or self.porosity is not None
+        b = self.h_s is not None or self.h_w is not None
+        if a and b:
+            raise ValueError("give either (height, porosity) or (h_s, h_w), not both")
+        if not a and not b:
+            raise ValueError("give the heights: (height, porosity) or (h_s, h_w)")
+        if a and (self.height is None or self.porosity is None):
+            raise ValueError("'height' and 'porosity' go together")
+        return self
+
+    def phase_heights(self) -> tuple[float, float]:
+        """(h_s, h_w) in m."""
+        if self.height is not None:
+            return (1.0 - self.porosity) * self.height, self.porosity * self.height
+        return float(self.h_s or 0.0), float(self.h_w or 0.0)
+
+
+# ------------------------------------------------------------------------ walls
+class PointWall(Strict):
+    type: Literal["point"] = Field(description="1D wall at x (m), reflecting.")
+    x: float = Field(description="Wall position (m). Required.")
+
+
+class PolylineWall(Strict):
+    type: Literal["polyline"] = Field(description="2D reflecting wall along a polyline (a segment is 2 points).")
+    points: List[List[float]] = Field(min_length=2, description="[[x, y], ...] (m), at least 2. Required.")
+    closed: bool = Field(False, description="Join the last point to the first. Default false.")
+
+    @model_validator(mode="after")
+    def _pairs(self):
+        for p in self.points:
+            if len(p) != 2:
+                raise ValueError(f"each point must be [x, y], got {p}")
+        return self
+
+
+Wall = Annotated[Union[PointWall, PolylineWall], Field(discriminator="type")]
+
+
+# -------------------------------------------------------------------- numerics
+class MonaghanViscosity(Strict):
+    type: Literal["monaghan"] = Field("monaghan", description="Monaghan artificial viscosity (shock capturing).")
+    alpha: float = Field(0.5, ge=0.0, le=5.0, description="Linear coefficient alpha (-). Default 0.5.")
+    beta: float = Field(0.0, ge=0.0, le=10.0, description="Quadratic coefficient beta (-). Default 0.")
+
+
+class NoViscosity(Strict):
+    type: Literal["none"] = Field(description="No shock capturing (wiggles at shocks).")
+
+
+Viscosity = Annotated[Union[MonaghanViscosity, NoViscosity], Field(discriminator="type")]
+
+
+class Numerics(Strict):
+    particle_spacing: float = Field(
+        gt=0.0, description="Initial lattice spacing dx of the particles (m), > 0. Required."
+    )
+    kernel: Literal["cubic_spline", "wendland_c2"] = Field(
+        "wendland_c2", description="SPH kernel, support 2 l: cubic_spline | wendland_c2. Default wendland_c2."
+    )
+    smoothing_ratio: float = Field(
+        1.2,
+        ge=0.8,
+        le=3.0,
+        description="eta = l / dx, smoothing length over particle spacing (-), l = eta (V/h)^(1/d). Default 1.2.",
+    )
+    max_smoothing_growth: float = Field(
+        4.0,
+        ge=1.0,
+        le=50.0,
+        description="Cap on l as a multiple of its initial value eta dx (-), at thin fronts. Default 4.",
+    )
+    grad_h: bool = Field(True, description="Apply the grad-h (variable smoothing length) correction. Default true.")
+    integrator: Literal["euler", "ssprk2", "ssprk3", "rk4"] = Field(
+        "ssprk2", description="Explicit scheme for the hyperbolic part: euler | ssprk2 | ssprk3 | rk4 (the paper's). Default ssprk2."
+    )
+    cfl: float = Field(
+        0.4, gt=0.0, le=2.0, description="CFL number C: dt = C min(l / (sqrt(g_n h) + |v|)) (-). Default 0.4."
+    )
+    dt_max: float = Field(0.1, gt=0.0, description="Largest time step (s). Default 0.1.")
+    dt_min: float = Field(
+        1.0e-9, gt=0.0, description="A step below this is a collapse: the run stops with a message (s). Default 1e-9."
+    )
+    viscosity: Viscosity = Field(
+        default_factory=MonaghanViscosity, description="Shock capturing: monaghan (alpha, beta) | none. Default monaghan, alpha 0.5."
+    )
+    min_solid_fraction: float = Field(
+        0.05,
+        gt=0.0,
+        lt=1.0,
+        description="Below this solid fraction 1-n the buoyancy term of the solid is capped at its value there (-). Default 0.05.",
+    )
+    calibrate_volumes: bool = Field(
+        True, description="Scale initial volumes so the summed height equals the intended one on the lattice. Default true."
+    )
+    threads: int = Field(0, ge=0, description="Numba threads; 0 = all cores. Default 0.")
+
+
+# ------------------------------------------------------------------------ time
+class StopCriterion(Strict):
+    kinetic_energy_fraction: float = Field(
+        1.0e-4,
+        ge=0.0,
+        lt=1.0,
+        description="Stop when the kinetic energy falls below this fraction of its peak (-); 0 disables. Default 1e-4.",
+    )
+    min_time: float = Field(
+        0.0, ge=0.0, description="Never stop before this simulated time (s). Default 0."
+    )
+
+
+class Time(Strict):
+    end: float = Field(gt=0.0, description="End time (s), > 0. Required.")
+    snapshot_interval: Optional[float] = Field(
+        None, gt=0.0, description="Write a snapshot every this many seconds (s). Default: end / 10."
+    )
+    snapshot_times: Optional[List[float]] = Field(
+        None, description="Explicit snapshot times (s), each in [0, end]; overrides snapshot_interval."
+    )
+    stop: Optional[StopCriterion] = Field(
+        None, description="Stop criterion for a flow at rest. Default: none (run to `end`)."
+    )
+    max_steps: int = Field(10_000_000, gt=0, description="Safety cap on the number of steps (-). Default 1e7.")
+
+    @model_validator(mode="after")
+    def _times(self):
+        if self.snapshot_times is not None:
+            bad = [t for t in self.snapshot_times if t < 0 or t > self.end]
+            if bad:
+                raise ValueError(f"snapshot_times {bad} outside [0, end={self.end}]")
+        return self
+
+
+# ---------------------------------------------------------------------- output
+class Output(Strict):
+    directory: str = Field(
+        "results", description="Output directory, relative to the case file (path). Default 'results'."
+    )
+    snapshots: bool = Field(True, description="Write snapshots.h5. Default true.")
+    plots: bool = Field(True, description="Draw the PNG plots at the end of `run`. Default true.")
+    front_threshold: float = Field(
+        0.01, gt=0.0, description="A front is where a phase's height falls below this (m). Default 0.01."
+    )
+    deposit_speed: float = Field(
+        0.01, gt=0.0, description="A particle slower than this is deposited (m/s). Default 0.01."
+    )
+    monitor_interval: Optional[float] = Field(
+        None, gt=0.0, description="Interval of the front/energy time series (s). Default: end / 200."
+    )
+    runout_direction: Optional[List[float]] = Field(
+        None,
+        description="Direction along which fronts and runout are measured, [x] or [x, y] (-). "
+        "Default: +x, or downslope on an inclined plane.",
+    )
+
+
+# ------------------------------------------------------------------------ case
+class Case(Strict):
+    title: str = Field("", description="Free text.")
+    description: str = Field("", description="Free text.")
+    dimension: Literal[1, 2] = Field(description="1 (profiles along x) or 2 (plan view x, y). Required.")
+    gravity: float = Field(G_DEFAULT, gt=0.0, description="Gravity g (m/s^2). Default 9.81.")
+    bed: Bed = Field(default_factory=HorizontalBed, description="horizontal | inclined_plane. Default horizontal.")
+    phases: Phases = Field(description="solid and/or fluid. Required.")
+    drag: Drag = Field(default_factory=NoDrag, description="none | darcy | anderson. Default none.")
+    initial: List[Region] = Field(min_length=1, description="Regions of initial mass. Required, at least one.")
+    walls: List[Wall] = Field(default_factory=list, description="Reflecting walls. Default none.")
+    numerics: Numerics = Field(description="Discretisation. Required (particle_spacing).")
+    time: Time = Field(description="Time span and snapshots. Required (end).")
+    output: Output = Field(default_factory=Output, description="Where and what to write.")
+
+    @model_validator(mode="after")
+    def _consistency(self):
+        d = self.dimension
+        for i, r in enumerate(self.initial):
+            s = r.region
+            if d == 1 and s.shape != "interval":
+                raise ValueError(f"initial[{i}]: a 1D case takes 'interval' regions, got '{s.shape}'")
+            if d == 2 and s.shape == "interval":
+                raise ValueError(f"initial[{i}]: a 2D case takes rectangle, polygon or disk regions, got 'interval'")
+            if r.velocity is not None and len(r.velocity) != d:
+                raise ValueError(f"initial[{i}].velocity needs {d} component(s), got {len(r.velocity)}")
+            if r.profile == "paraboloid" and s.shape != "disk":
+                raise ValueError(f"initial[{i}]: profile 'paraboloid' needs a disk region")
+            hs, hw = r.phase_heights()
+            if hs > 0 and self.phases.solid is None:
+                raise ValueError(f"initial[{i}] has solid (h_s = {hs:g} m) but phases.solid is absent")
+            if hw > 0 and self.phases.fluid is None:
+                raise ValueError(f"initial[{i}] has fluid (h_w = {hw:g} m) but phases.fluid is absent")
+        for i, w in enumerate(self.walls):
+            if d == 1 and w.type != "point":
+                raise ValueError(f"walls[{i}]: a 1D case takes 'point' walls, got '{w.type}'")
+            if d == 2 and w.type != "polyline":
+                raise ValueError(f"walls[{i}]: a 2D case takes 'polyline' walls, got '{w.type}'")
+        if self.bed.type == "inclined_plane" and d == 1:
+            if not (math.isclose(self.bed.direction_deg % 360.0, 0.0) or math.isclose(self.bed.direction_deg % 360.0, 180.0)):
+                raise ValueError(f"bed.direction_deg must be 0 or 180 in 1D, got {self.bed.direction_deg}")
+        if self.output.runout_direction is not None and len(self.output.runout_direction) != d:
+            raise ValueError(f"output.runout_direction needs {d} component(s)")
+        if not isinstance(self.drag, NoDrag) and (self.phases.solid is None or self.phases.fluid is None):
+            raise ValueError(f"drag law '{self.drag.law}' needs both phases; use law: none for a single phase")
+        return self

@@ -1,0 +1,105 @@
+"""The commented template case and the cases shipped in the repository.
+
+``debrisflow init case.yaml`` writes the template (a small 1D two-phase dam
+break); ``debrisflow init case.yaml --case paper/dambreak_4_2_drag`` writes a
+shipped case from the repository's ``cases/`` folder. An installed package
+without that folder still has the template.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+from dataclasses import dataclass
+from typing import Optional, Union
+
+import yaml
+
+from .loader import CaseError
+
+#: The name under which the template is listed and written.
+TEMPLATE_NAME = "template"
+
+TEMPLATE_PATH = pathlib.Path(__file__).resolve().parents[1] / "templates" / "template.yaml"
+
+#: The repository's cases/ folder (absent in an installed package).
+CASES_ROOT = pathlib.Path(__file__).resolve().parents[2] / "cases"
+
+
+@dataclass(frozen=True)
+class ShippedCase:
+    """A case that can be written by ``debrisflow init``."""
+
+    name: str  # "template" or the path under cases/ without .yaml, e.g. "paper/dambreak_4_2_drag"
+    path: pathlib.Path
+    title: str
+
+
+def _title(path: pathlib.Path) -> str:
+    """The case's ``title`` field, read without validation ('' if unreadable)."""
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return ""
+    title = data.get("title", "") if isinstance(data, dict) else ""
+    return str(title or "")
+
+
+def list_shipped_cases(root: Optional[pathlib.Path] = None) -> list[ShippedCase]:
+    """The template first, then every ``*.yaml``/``*.yml`` under ``cases/``, sorted.
+
+    ``root`` defaults to the repository's ``cases/`` folder; when it does not
+    exist (an installed package) only the template is listed."""
+    root = CASES_ROOT if root is None else pathlib.Path(root)
+    out = [ShippedCase(TEMPLATE_NAME, TEMPLATE_PATH, _title(TEMPLATE_PATH))]
+    if root.is_dir():
+        files = sorted(p for p in root.rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file())
+        for p in files:
+            name = p.relative_to(root).with_suffix("").as_posix()
+            out.append(ShippedCase(name, p, _title(p)))
+    return out
+
+
+def find_case(name: Optional[str], root: Optional[pathlib.Path] = None) -> ShippedCase:
+    """The shipped case called ``name`` (None or 'template': the template)."""
+    cases = list_shipped_cases(root)
+    if name is None:
+        return cases[0]
+    wanted = name.strip().removesuffix(".yaml").removesuffix(".yml").strip("/")
+    for c in cases:
+        if c.name == wanted:
+            return c
+    names = ", ".join(c.name for c in cases)
+    raise CaseError(f"no shipped case named '{name}'; available: {names} (see `debrisflow init --list`)")
+
+
+def write_template(
+    path: Union[str, os.PathLike],
+    name: Optional[str] = None,
+    force: bool = False,
+    root: Optional[pathlib.Path] = None,
+) -> pathlib.Path:
+    """Write the template (``name`` None) or the named shipped case to ``path``.
+
+    If ``path`` is an existing directory the file is written into it as
+    ``case.yaml`` (template) or ``<case name>.yaml``. An existing file is
+    only replaced with ``force=True``. The text is copied verbatim: relative
+    paths in a shipped case stay relative to the case file. Returns the path
+    written; raises :class:`CaseError` for an unknown name or an existing file."""
+    case = find_case(name, root)
+    target = pathlib.Path(path).expanduser()
+    if target.is_dir():
+        stem = "case" if case.name == TEMPLATE_NAME else case.name.rsplit("/", 1)[-1]
+        target = target / f"{stem}.yaml"
+    if target.exists() and not force:
+        raise CaseError(f"{target} exists; use --force to overwrite it")
+    try:
+        text = case.path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise CaseError(f"cannot read the shipped case {case.path}: {exc.strerror or exc}") from None
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise CaseError(f"cannot write {target}: {exc.strerror or exc}") from None
+    return target

@@ -1,0 +1,373 @@
+"""The run loop: stages of one step, output callbacks, stop criteria.
+
+One step from t^n (MODEL.md section 4, and where it does better):
+
+1. evaluate the right-hand side at (x^n, v^n): ghosts for walls, one cell grid
+   for both phases, neighbour lists, summation heights (Newton on l), the other
+   phase interpolated at each particle, partial pressures, accelerations;
+2. dt = CFL min l/(c + |v|), clipped to dt_max and to the next output time;
+3. the remaining stages of the explicit Runge-Kutta tableau (hyperbolic part);
+4. the local implicit step (``numerics.local_step``): drag exactly, Coulomb
+   friction as a projection, in one solve per particle with the other phase's
+   velocities interpolated at x^n. The velocity change it makes is spread
+   over the step in the positions (x += dt/2 (v' - v*)), so a particle that
+   was at rest and stays at rest does not move at all;
+5. walls: particles that crossed one are put back; finiteness checks.
+
+Absent things cost nothing: a missing phase has no arrays and no loops, no
+walls means no ghosts, no drag and no friction skip step 4.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+from typing import Dict, List, Optional
+
+import numba
+import numpy as np
+
+from . import diagnostics as diag
+from .numerics import sph
+from .numerics.integrators import tableau
+from .numerics.kernels import SUPPORT
+from .numerics.local_step import local_update
+from .numerics.neighbours import build_grid, grid_frame, neighbour_list
+from .numerics.walls import enforce, make_ghosts, mirror_velocity
+from .records import MonitorRow, RunStats, Snapshot
+from .setup import Setup
+
+NEWTON_TOL = 1e-8
+NEWTON_MAXIT = 30
+CELL_MARGIN = 1.25  # neighbour cell = 2 l_max * margin, so that l may grow within a stage
+
+
+class RunFailed(RuntimeError):
+    """A non-finite value, a collapsing step or a similar breakdown."""
+
+
+@dataclass
+class PhaseEval:
+    """Per-phase fields at one evaluation (rows: real particles, then ghosts)."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    V: np.ndarray
+    l: np.ndarray
+    h: np.ndarray
+    om: np.ndarray
+    h_oth: np.ndarray
+    v_oth: np.ndarray
+    c: np.ndarray
+    acc: np.ndarray
+    n: int
+    parent: np.ndarray
+    normal: np.ndarray
+    own: tuple  # (offs, nbr): neighbours in this phase's rows
+    cross: Optional[tuple] = None  # (offs, nbr): neighbours in the other phase's rows
+
+
+class Engine:
+    """Holds the particle state of one run and advances it."""
+
+    def __init__(self, setup: Setup):
+        self.s = setup
+        self.names = list(setup.phases)
+        self.rho = {k: p.density for k, p in setup.phases.items()}
+        self.pos = {k: p.pos.copy() for k, p in setup.phases.items()}
+        self.vel = {k: p.vel.copy() for k, p in setup.phases.items()}
+        self.V = {k: p.V.copy() for k, p in setup.phases.items()}
+        d = setup.dim
+        # initial smoothing length from the lattice: l = eta (V/h)^(1/d)
+        self.l = {k: setup.eta * (p.V / p.h0) ** (1.0 / d) for k, p in setup.phases.items()}
+        self.l_cap = {k: setup.growth * v for k, v in self.l.items()}
+        self.t = 0.0
+        self.step = 0
+        self.wall_hits = 0
+        self.two = "solid" in self.names and "fluid" in self.names
+        r = self.rho.get("fluid", 0.0) / self.rho["solid"] if "solid" in self.rho else 0.0
+        self.r = r
+        self.a_tab, self.b_tab = tableau(setup.integrator)
+        self.has_walls = setup.walls_1d.shape[0] > 0 or setup.walls_2d.shape[0] > 0
+        self.local = (self.two and setup.drag_law != 0) or setup.solid_law != 0 or setup.fluid_law != 0
+        self._g_t = {k: np.broadcast_to(setup.g_t, (p.n, 2)).copy() for k, p in setup.phases.items()}
+        self._g_n = {k: np.full(p.n, setup.g_n) for k, p in setup.phases.items()}
+
+    # ------------------------------------------------------------ evaluation
+    def evaluate(self, pos: Dict[str, np.ndarray], vel: Dict[str, np.ndarray]) -> Dict[str, PhaseEval]:
+        s = self.s
+        ev: Dict[str, PhaseEval] = {}
+        margin = CELL_MARGIN
+        for attempt in range(4):
+            allpos, rads = {}, {}
+            for k in self.names:
+                if self.has_walls:
+                    reach = SUPPORT * margin * float(self.l[k].max())
+                    gp, gn, par = make_ghosts(pos[k], s.walls_1d, s.walls_2d, reach)
+                    allpos[k] = (np.vstack([pos[k], gp]), gn, par)
+                else:
+                    allpos[k] = (pos[k], np.empty((0, 2)), np.empty(0, dtype=np.int64))
+                # search radius: the support with a margin, within the cap
+                rad = SUPPORT * np.minimum(self.l[k] * margin, self.l_cap[k])
+                rads[k] = self._ext(rad, allpos[k][2])
+            x0, y0, cell, nx, ny = grid_frame([a[0] for a in allpos.values()], list(rads.values()))
+            grids = {k: build_grid(allpos[k][0], rads[k], x0, y0, cell, nx, ny) for k in self.names}
+            bad = 0
+            for k in self.names:
+                P, gn, par = allpos[k]
+                n = pos[k].shape[0]
+                V = self._ext(self.V[k], par)
+                offs, nbr = neighbour_list(P, rads[k], n, P, grids[k])
+                l = self.l[k]
+                h = np.empty(n)
+                om = np.empty(n)
+                bad += sph.summation_heights(P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, n, offs, nbr, s.kernel,
+                                             s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om)
+                v_all = np.vstack([vel[k], mirror_velocity(vel[k], gn, par)]) if par.size else vel[k]
+                ev[k] = PhaseEval(P, v_all, V, l, h, om, np.zeros(n), np.zeros((n, 2)), np.empty(n),
+                                  np.empty((n, 2)), n, par, gn, (offs, nbr))
+            if bad == 0:
+                break
+            margin *= 1.5
+        self._rads = rads
+        # other-phase interpolation (needs both phases' l and h)
+        grad = {}
+        for k in self.names:
+            e = ev[k]
+            grad[k] = np.zeros((e.n, 2))
+        if self.two:
+            for k, o in (("solid", "fluid"), ("fluid", "solid")):
+                a, b = ev[k], ev[o]
+                offs, nbr = neighbour_list(a.pos, rads[k], a.n, b.pos, grids[o])
+                a.cross = (offs, nbr)
+                sph.cross_interpolate(a.pos, self._ext(a.l, a.parent), a.n, b.pos, b.V, self._ext(b.h, b.parent),
+                                      self._ext(b.l, b.parent), b.vel, offs, nbr, s.kernel, s.dim,
+                                      a.h_oth, a.v_oth, grad[k])
+        # pressures and accelerations
+        for k in self.names:
+            e = ev[k]
+            g_n = self._g_n[k]
+            if k == "solid":
+                hw = e.h_oth
+                if self.two:
+                    f = s.min_solid_fraction
+                    hw = np.minimum(hw, e.h * (1.0 - f) / f)
+                p = 0.5 * g_n * e.h * (e.h + (1.0 - self.r) * hw)
+                kappa = self.r
+            else:
+                p = 0.5 * g_n * e.h * e.h
+                kappa = 1.0
+            e.c = np.sqrt(g_n * (e.h + e.h_oth))
+            kappa_g = g_n * kappa if self.two else np.zeros(e.n)
+            par = e.parent
+            offs, nbr = e.own
+            sph.momentum_rhs(e.pos, e.vel, e.V, self._ext(e.h, par), self._ext(e.l, par), self._ext(e.om, par),
+                             self._ext(p, par), self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim,
+                             s.alpha, s.beta, kappa_g, grad[k], self._g_t[k], e.acc)
+        return ev
+
+    @staticmethod
+    def _ext(a, parent):
+        """Real-particle array extended to the ghosts (copies of their parents)."""
+        return np.concatenate([a, a[parent]]) if parent.size else a
+
+    # ------------------------------------------------------------------ step
+    def dt_cfl(self, ev) -> float:
+        return min(sph.cfl_dt(self.l[k], ev[k].c, self.vel[k], ev[k].n, self.s.cfl) for k in self.names)
+
+    def advance(self, ev1: Dict[str, PhaseEval], dt: float) -> None:
+        """One full step of size dt from the state evaluated in ev1."""
+        a, b = self.a_tab, self.b_tab
+        ns = len(b)
+        kx = {k: [self.vel[k]] for k in self.names}
+        kv = {k: [ev1[k].acc.copy()] for k in self.names}
+        for st in range(1, ns):
+            ps, vs = {}, {}
+            for k in self.names:
+                ps[k] = self.pos[k] + dt * sum(a[st, j] * kx[k][j] for j in range(st) if a[st, j] != 0.0)
+                vs[k] = self.vel[k] + dt * sum(a[st, j] * kv[k][j] for j in range(st) if a[st, j] != 0.0)
+            evs = self.evaluate(ps, vs)
+            for k in self.names:
+                kx[k].append(vs[k])
+                kv[k].append(evs[k].acc.copy())
+        pos_new, vel_new = {}, {}
+        for k in self.names:
+            pos_new[k] = self.pos[k] + dt * sum(b[j] * kx[k][j] for j in range(ns))
+            vel_new[k] = self.vel[k] + dt * sum(b[j] * kv[k][j] for j in range(ns))
+        if self.local:
+            vel_star = vel_new
+            vel_new = self._local_step(ev1, vel_star, dt)
+            for k in self.names:
+                pos_new[k] += 0.5 * dt * (vel_new[k] - vel_star[k])
+                rest = np.all(self.vel[k] == 0.0, axis=1) & np.all(vel_new[k] == 0.0, axis=1)
+                pos_new[k][rest] = self.pos[k][rest]
+        if self.has_walls:
+            for k in self.names:
+                self.wall_hits += enforce(pos_new[k], vel_new[k], self.pos[k], self.s.walls_1d, self.s.walls_2d)
+        for k in self.names:
+            if not (np.isfinite(pos_new[k]).all() and np.isfinite(vel_new[k]).all()):
+                bad = np.nonzero(~(np.isfinite(pos_new[k]).all(axis=1) & np.isfinite(vel_new[k]).all(axis=1)))[0]
+                raise RunFailed(f"non-finite position or velocity of {k} particle {int(bad[0])} "
+                                f"at t = {self.t + dt:.6g} s (dt = {dt:.3g} s); {bad.size} particle(s) affected")
+        self.pos, self.vel = pos_new, vel_new
+        self.t += dt
+        self.step += 1
+
+    def _local_step(self, ev1, vel_star, dt):
+        s = self.s
+        out = {}
+        for k in self.names:
+            e = ev1[k]
+            v_oth_n = e.v_oth
+            v_oth_s = np.zeros_like(e.v_oth)
+            if self.two:
+                o = "fluid" if k == "solid" else "solid"
+                b = ev1[o]
+                offs, nbr = e.cross[0], e.cross[1]
+                vs_all = np.vstack([vel_star[o], mirror_velocity(vel_star[o], b.normal, b.parent)]) if b.parent.size else vel_star[o]
+                sph.shepard_velocity(e.pos, self._ext(e.l, e.parent), e.n, b.pos, b.V, self._ext(b.h, b.parent),
+                                     self._ext(b.l, b.parent), vs_all, offs, nbr, s.kernel, s.dim, v_oth_s)
+            res = np.empty_like(vel_star[k])
+            local_update(k == "solid", e.n, e.h, e.h_oth, self._g_n[k], self.vel[k], vel_star[k], v_oth_n, v_oth_s,
+                         dt, self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.g, s.drag_law, s.drag_p[0],
+                         s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law, s.n_manning, res)
+            out[k] = res
+        return out
+
+    # ------------------------------------------------------------ diagnostics
+    def snapshot(self, ev) -> Snapshot:
+        s = self.s
+        d = s.dim
+        phases = {}
+        for k in self.names:
+            e = ev[k]
+            h_tot = e.h + e.h_oth
+            own_w = e.h if k == "fluid" else e.h_oth
+            por = np.divide(own_w, h_tot, out=np.zeros_like(h_tot), where=h_tot > 0)
+            phases[k] = {
+                "position": s.to_map(self.pos[k])[:, :d].copy(),
+                "velocity": self._map_vel(self.vel[k])[:, :d].copy(),
+                "height": e.h.copy(),
+                "flow_depth": h_tot,
+                "porosity": por,
+                "volume": self.V[k].copy(),
+                "smoothing_length": self.l[k].copy(),
+            }
+            if s.slope_angle != 0.0:
+                phases[k]["surface_position"] = self.pos[k][:, :d].copy()
+        return Snapshot(self.t, phases)
+
+    def _map_vel(self, v):
+        """Velocities in the map frame: on a plane, the downslope part times cos(theta)."""
+        if self.s.slope_angle == 0.0:
+            return v
+        return self.s.to_map(v)
+
+    def kinetic_energy(self) -> float:
+        return sum(diag.kinetic_energy(self.vel[k], self.V[k], self.rho[k]) for k in self.names)
+
+    def monitor(self, ev, dt) -> MonitorRow:
+        s = self.s
+        ph = {}
+        for k in self.names:
+            e = ev[k]
+            mp = s.to_map(self.pos[k])[:, : s.dim]
+            rear, front = diag.fronts(mp, e.h, self.V[k], s.runout_direction[: s.dim], s.front_threshold)
+            ph[k] = {"front": front, "rear": rear, "max_speed": diag.max_speed(self.vel[k]),
+                     "volume": float(self.V[k].sum()),
+                     "kinetic_energy": diag.kinetic_energy(self.vel[k], self.V[k], self.rho[k])}
+        return MonitorRow(self.t, dt, self.step, self.kinetic_energy(), ph)
+
+
+def run(setup: Setup, observers: List = (), log=None) -> RunStats:
+    """Run a lowered case to its end (or rest), calling the observers.
+
+    Returns the statistics; ``status`` is complete | stopped_at_rest |
+    interrupted | failed. A failure or Ctrl-C still emits the last good state
+    as a snapshot before returning.
+    """
+    if setup.threads > 0:
+        numba.set_num_threads(min(setup.threads, numba.config.NUMBA_NUM_THREADS))
+    eng = Engine(setup)
+    stats = RunStats(particles={k: p.n for k, p in setup.phases.items()})
+    if not eng.names:
+        stats.status, stats.message = "failed", "no particles: every region has zero height"
+        return stats
+
+    def emit(kind, *args):
+        for ob in observers:
+            fn = getattr(ob, kind, None)
+            if fn is not None:
+                fn(*args)
+
+    t0 = _time.perf_counter()
+    snaps = list(setup.snapshot_times)
+    isnap = 0
+    next_mon = 0.0
+    ke_peak = 0.0
+    ev = None
+    try:
+        while True:
+            ev = eng.evaluate(eng.pos, eng.vel)
+            eps_t = 1e-9 * max(1.0, setup.t_end)
+            if isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t:
+                emit("on_snapshot", eng.snapshot(ev))
+                while isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t:
+                    isnap += 1
+            dt = min(eng.dt_cfl(ev), setup.dt_max)
+            if eng.t >= next_mon - eps_t or eng.t >= setup.t_end - eps_t:
+                emit("on_monitor", eng.monitor(ev, dt))
+                next_mon = eng.t + setup.monitor_interval
+            ke = eng.kinetic_energy()
+            ke_peak = max(ke_peak, ke)
+            if eng.t >= setup.t_end - eps_t:
+                stats.status = "complete"
+                break
+            if (setup.stop_ke_fraction > 0 and eng.t >= setup.stop_min_time and ke_peak > 0
+                    and ke <= setup.stop_ke_fraction * ke_peak and eng.step > 0):
+                stats.status = "stopped_at_rest"
+                stats.message = (f"flow at rest at t = {eng.t:.4g} s: kinetic energy {ke:.3g} J below "
+                                 f"{setup.stop_ke_fraction:g} of its peak {ke_peak:.3g} J")
+                if isnap == 0 or snaps[isnap - 1] < eng.t - eps_t:
+                    emit("on_snapshot", eng.snapshot(ev))
+                emit("on_monitor", eng.monitor(ev, dt))
+                break
+            if eng.step >= setup.max_steps:
+                stats.status = "failed"
+                stats.message = f"reached time.max_steps = {setup.max_steps} at t = {eng.t:.6g} s"
+                emit("on_snapshot", eng.snapshot(ev))
+                break
+            if dt < setup.dt_min:
+                raise RunFailed(f"time step collapsed to {dt:.3g} s (< numerics.dt_min = {setup.dt_min:g} s) "
+                                f"at t = {eng.t:.6g} s")
+            target = snaps[isnap] if isnap < len(snaps) else setup.t_end
+            if eng.t + dt > target - eps_t:
+                dt = target - eng.t
+            elif eng.t + 1.5 * dt > target:
+                dt = 0.5 * (target - eng.t)
+            eng.advance(ev, dt)
+            stats.dt_min = min(stats.dt_min, dt)
+            stats.dt_max = max(stats.dt_max, dt)
+            emit("on_progress", eng.t, setup.t_end, dt, eng.step, sum(eng.V[k].size for k in eng.names))
+    except KeyboardInterrupt:
+        stats.status, stats.message = "interrupted", f"interrupted (Ctrl-C) at t = {eng.t:.6g} s"
+        _emit_last(eng, emit)
+    except RunFailed as exc:
+        stats.status, stats.message = "failed", str(exc)
+        _emit_last(eng, emit)
+    stats.end_time = eng.t
+    stats.steps = eng.step
+    stats.wall_time = _time.perf_counter() - t0
+    stats.removed = {k: 0 for k in eng.names}
+    if eng.wall_hits:
+        stats.message = (stats.message + "; " if stats.message else "") + f"{eng.wall_hits} wall crossings corrected"
+    return stats
+
+
+def _emit_last(eng: Engine, emit) -> None:
+    """Emit the last good state (the one at the start of the failed step)."""
+    try:
+        emit("on_snapshot", eng.snapshot(eng.evaluate(eng.pos, eng.vel)))
+    except Exception:  # the state itself is broken: nothing good left to write
+        pass

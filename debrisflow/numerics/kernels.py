@@ -1,0 +1,99 @@
+"""SPH kernels W(r, l) with support 2 l, in d = 1 or 2 dimensions.
+
+Each kernel is written as ``W = sigma_d / l^d * f(q)`` with ``q = r / l``:
+
+- cubic spline (Monaghan & Lattanzio 1985):
+  ``f = 1 - 3/2 q^2 + 3/4 q^3`` (q < 1), ``1/4 (2 - q)^3`` (1 <= q < 2);
+  ``sigma_1 = 2/3``, ``sigma_2 = 10 / (7 pi)``.
+- Wendland C2 (Wendland 1995, in the form of Dehnen & Aly 2012 on support 2 l):
+  1D ``f = (1 - q/2)^3 (1.5 q + 1)``, ``sigma_1 = 5/8``;
+  2D ``f = (1 - q/2)^4 (2 q + 1)``, ``sigma_2 = 7 / (4 pi)``.
+
+Functions return ``W``, ``F = (dW/dr) / r`` (so that ``grad_I W = F * (x_I - x_J)``)
+and ``dW/dl`` (for the grad-h correction). Kernel ids are integers so that
+kernels never see a string.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+CUBIC_SPLINE = 0
+WENDLAND_C2 = 1
+KERNEL_IDS = {"cubic_spline": CUBIC_SPLINE, "wendland_c2": WENDLAND_C2}
+SUPPORT = 2.0  # support radius in units of l, for both kernels
+
+
+@njit(cache=True, inline="always")
+def _sigma(kernel, dim):
+    if kernel == CUBIC_SPLINE:
+        return 2.0 / 3.0 if dim == 1 else 10.0 / (7.0 * math.pi)
+    return 5.0 / 8.0 if dim == 1 else 7.0 / (4.0 * math.pi)
+
+
+@njit(cache=True, inline="always")
+def _f_df(kernel, dim, q):
+    """Shape f(q) and its derivative f'(q)."""
+    if q >= 2.0:
+        return 0.0, 0.0
+    if kernel == CUBIC_SPLINE:
+        if q < 1.0:
+            return 1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q
+        t = 2.0 - q
+        return 0.25 * t * t * t, -0.75 * t * t
+    s = 1.0 - 0.5 * q
+    if dim == 1:
+        s2 = s * s
+        return s2 * s * (1.5 * q + 1.0), -1.5 * s2 * (1.5 * q + 1.0) + 1.5 * s2 * s
+    s3 = s * s * s
+    return s3 * s * (2.0 * q + 1.0), -2.0 * s3 * (2.0 * q + 1.0) + 2.0 * s3 * s
+
+
+@njit(cache=True, inline="always")
+def kernel_w(kernel, dim, r, l):
+    """W(r, l) (1/m^d)."""
+    f, _ = _f_df(kernel, dim, r / l)
+    return _sigma(kernel, dim) * f / l**dim
+
+
+@njit(cache=True, inline="always")
+def kernel_all(kernel, dim, r, l):
+    """(W, F, dW/dl) with F = (dW/dr)/r; r may be 0 (then F = f''-limit, finite)."""
+    q = r / l
+    f, df = _f_df(kernel, dim, q)
+    sig = _sigma(kernel, dim) / l**dim
+    w = sig * f
+    if q > 1e-12:
+        F = sig * df / (l * r)
+    else:
+        F = 0.0
+    dwdl = -sig * (dim * f + q * df) / l
+    return w, F, dwdl
+
+
+def lattice_volume_factor(kernel_name: str, dim: int, eta: float) -> float:
+    """Factor c such that particles of volume ``c h dx^d`` on a square lattice of
+    spacing dx, with l = eta (V/h)^(1/d), sum to exactly h in the bulk.
+
+    Solves ``c S(eta c^(1/d)) = 1`` where ``S(e) = dx^d sum_lattice W(r, e dx)``
+    (dimensionless, about 1 to 0.2%). Without it the summed height is biased by
+    that lattice error at any resolution (MODEL.md section 4).
+    """
+    k = KERNEL_IDS[kernel_name]
+    n = int(math.ceil(SUPPORT * eta * 2.0)) + 2
+    idx = np.arange(-n, n + 1, dtype=float)
+    if dim == 1:
+        r = np.abs(idx)
+    else:
+        gx, gy = np.meshgrid(idx, idx)
+        r = np.hypot(gx, gy).ravel()
+    c = 1.0
+    for _ in range(50):
+        e = eta * c ** (1.0 / dim)
+        s = sum(kernel_w(k, dim, float(ri), e) for ri in r)
+        c_new = 1.0 / s
+        if abs(c_new - c) < 1e-15:
+            break
+        c = c_new
+    return c

@@ -1,0 +1,137 @@
+"""The local implicit step: interphase drag and basal friction together.
+
+After the explicit (hyperbolic) part of a step has moved the velocities from
+v^n to v^*, each particle solves, at its own location and with the other
+phase's velocities interpolated there, the local two-body problem per unit area
+
+    m_s dv_s/dt = m_s a_s + k (v_w - v_s) - F_c s - c_s |v_s|^2 s,   s = v_s/|v_s|
+    m_w dv_w/dt = m_w a_w - k (v_w - v_s)                       (- c_w |v_w|^2 v_w/|v_w|)
+
+with m_s = rho_s h_s, m_w = rho_w h_w, k = h C_d, a = (v^* - v^n)/dt the explicit
+accelerations held constant over the step:
+
+1. Drag, exactly (exponential integrator): the mixture velocity
+   U = (m_s v_s^* + m_w v_w^*)/M is unchanged and the slip D = v_w - v_s obeys
+   dD/dt = (D^* - D^n)/dt - lambda D, lambda = k (1/m_s + 1/m_w), so
+   D' = D^n e^{-z} + (D^* - D^n)(1 - e^{-z})/z,  z = lambda dt.
+   Any V_T: the step is set by the CFL condition alone; for z >> 1 the slip
+   tends to its terminal value a/lambda.
+2. Coulomb friction as a projection, with the inertia the solid has while drag
+   couples it to the fluid over the step: an impulse J on the solid changes
+   v_s by J/m_eff, 1/m_eff = (m_s + m_w phi_1)/(M m_s), phi_1 = (1 - e^{-z})/z,
+   and v_w by J (1 - phi_1)/M. If m_eff |v_s_tr| <= dt F_c the solid stops
+   (J = -m_eff v_s_tr, exactly zero, no sign chatter); otherwise |v_s| loses
+   dt F_c/m_eff, with the |v|^2 part solved implicitly (a quadratic).
+   Stopped and locked (z >> 1) the whole column decelerates by F_c/M, the
+   mixture friction of MODEL.md section 2.
+3. Manning on the fluid, implicitly.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..physics.drag import drag_coefficient
+from ..physics.friction import fluid_basal, solid_basal, solid_normal_stress
+
+TINY = 1e-12
+
+
+@njit(cache=True, inline="always")
+def _implicit_speed(m, u, dtF, dtc):
+    """Speed u' >= 0 solving m u' = m u - dtF - dtc u'^2 (0 if m u <= dtF)."""
+    b = m * u - dtF
+    if b <= 0.0:
+        return 0.0
+    if dtc <= 0.0:
+        return b / m
+    return 2.0 * b / (m + math.sqrt(m * m + 4.0 * dtc * b))
+
+
+@njit(cache=True)
+def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
+                vsn_x, vsn_y, vss_x, vss_y, vwn_x, vwn_y, vws_x, vws_y):
+    """One location: returns (v_s', v_w') as four floats. See the module doc."""
+    vsx, vsy, vwx, vwy = vss_x, vss_y, vws_x, vws_y
+    inv_meff = 1.0 / m_s if m_s > TINY else 0.0
+    resp_w = 0.0
+    M = m_s + m_w
+    if m_s > TINY and m_w > TINY and k > 0.0:
+        lam = k * (1.0 / m_s + 1.0 / m_w)
+        z = lam * dt
+        phi0 = math.exp(-z)
+        phi1 = -math.expm1(-z) / z if z > 1e-10 else 1.0 - 0.5 * z
+        dnx = vwn_x - vsn_x
+        dny = vwn_y - vsn_y
+        dx = dnx * phi0 + ((vws_x - vss_x) - dnx) * phi1
+        dy = dny * phi0 + ((vws_y - vss_y) - dny) * phi1
+        ux = (m_s * vss_x + m_w * vws_x) / M
+        uy = (m_s * vss_y + m_w * vws_y) / M
+        vsx = ux - m_w / M * dx
+        vsy = uy - m_w / M * dy
+        vwx = ux + m_s / M * dx
+        vwy = uy + m_s / M * dy
+        inv_meff = (m_s + m_w * phi1) / (M * m_s)
+        resp_w = (1.0 - phi1) / M
+    if m_s > TINY and (Fc > 0.0 or c_s > 0.0):
+        meff = 1.0 / inv_meff
+        u = math.sqrt(vsx * vsx + vsy * vsy)
+        un = _implicit_speed(meff, u, dt * Fc, dt * c_s)
+        if u > 0.0:
+            fac = un / u
+        else:
+            fac = 0.0
+        jx = meff * (vsx * fac - vsx)
+        jy = meff * (vsy * fac - vsy)
+        vsx *= fac
+        vsy *= fac
+        vwx += resp_w * jx
+        vwy += resp_w * jy
+    if m_w > TINY and c_w > 0.0:
+        u = math.sqrt(vwx * vwx + vwy * vwy)
+        if u > 0.0:
+            fac = _implicit_speed(m_w, u, 0.0, dt * c_w) / u
+            vwx *= fac
+            vwy *= fac
+    return vsx, vsy, vwx, vwy
+
+
+@njit(cache=True, parallel=True)
+def local_update(is_solid, n, h_own, h_oth, g_n, v_own_n, v_own_s, v_oth_n, v_oth_s, dt,
+                 rho_s, rho_w, g, drag_law, drag_p0, drag_p1,
+                 s_law, tan_phi, xi, stress_mode, w_law, n_manning, out):
+    """Apply :func:`local_solve` at each particle of one phase; writes ``out`` (N x 2).
+
+    h_own/h_oth: this phase's / the other phase's height at the particle (m);
+    v_*_n: velocities at the start of the step, v_*_s after the explicit part.
+    """
+    for i in prange(n):
+        if is_solid:
+            h_s = h_own[i]
+            h_w = h_oth[i]
+        else:
+            h_s = h_oth[i]
+            h_w = h_own[i]
+        h = h_s + h_w
+        m_s = rho_s * h_s
+        m_w = rho_w * h_w
+        k = 0.0
+        if drag_law != 0 and h > 0.0:
+            nn = h_w / h
+            k = h * drag_coefficient(drag_law, drag_p0, drag_p1, nn, rho_s, rho_w, g_n[i])
+        sig = solid_normal_stress(stress_mode, rho_s, rho_w, g_n[i], h_s)
+        Fc, c_s = solid_basal(s_law, tan_phi, xi, sig, rho_s, g_n[i], h_s, h)
+        c_w = fluid_basal(w_law, n_manning, rho_w, g_n[i], h)
+        if is_solid:
+            a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
+                                      v_own_n[i, 0], v_own_n[i, 1], v_own_s[i, 0], v_own_s[i, 1],
+                                      v_oth_n[i, 0], v_oth_n[i, 1], v_oth_s[i, 0], v_oth_s[i, 1])
+            out[i, 0] = a
+            out[i, 1] = b
+        else:
+            a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
+                                      v_oth_n[i, 0], v_oth_n[i, 1], v_oth_s[i, 0], v_oth_s[i, 1],
+                                      v_own_n[i, 0], v_own_n[i, 1], v_own_s[i, 0], v_own_s[i, 1])
+            out[i, 0] = c_
+            out[i, 1] = d

@@ -1,0 +1,160 @@
+"""Multi-level cell-list neighbour search, linear in the number of particles.
+
+Smoothing lengths vary strongly (a thin front has l many times its initial
+value), so one cell size fitted to the largest support would make every
+particle of the bulk scan far too many candidates. Instead each source
+particle j, with search radius rad_j (its kernel support with a margin), goes
+to the level k whose cells (side c 2^k) are the smallest that hold rad_j; a
+counting sort bins all levels at once. A query point i with radius rad_i scans,
+on every level, the cells within max(1, ceil(rad_i / c_k)) of its own, and
+keeps j when |x_i - x_j| < max(rad_i, rad_j): the pair interacts if either
+support reaches the other, which is what the symmetric SPH sums need.
+
+Each j lives on exactly one level, so the result has no duplicates. The result
+is a compressed neighbour list (CSR): for query i its neighbours are
+``nbr[offs[i]:offs[i+1]]`` (the query point itself included when both sets are
+the same). Positions are N x 2 arrays; a 1D case has y = 0 and one row of cells.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+MAX_LEVELS = 12
+
+
+class Grid:
+    """Binning of one source set on a level hierarchy sharing one origin."""
+
+    __slots__ = ("x0", "y0", "cell", "nx", "ny", "base", "start", "order", "rad")
+
+    def __init__(self, x0, y0, cell, nx, ny, base, start, order, rad):
+        self.x0, self.y0, self.cell = x0, y0, cell
+        self.nx, self.ny, self.base = nx, ny, base
+        self.start, self.order, self.rad = start, order, rad
+
+
+def grid_frame(pos_list, rad_list, max_cells=50_000_000):
+    """Common origin, base cell and level sizes for several point sets.
+
+    The base cell is the median search radius, so that the bulk sits on level 0."""
+    allr = np.concatenate([r for r in rad_list if r.size]) if any(r.size for r in rad_list) else np.ones(1)
+    cell = float(np.median(allr))
+    rmax = float(allr.max())
+    nlev = 1
+    while cell * 2 ** (nlev - 1) < rmax and nlev < MAX_LEVELS:
+        nlev += 1
+    if cell * 2 ** (nlev - 1) < rmax:
+        cell = rmax / 2 ** (nlev - 1)
+    xs = [p[:, 0] for p in pos_list if p.shape[0]]
+    ys = [p[:, 1] for p in pos_list if p.shape[0]]
+    if not xs:
+        return 0.0, 0.0, cell, np.ones(1, np.int64), np.ones(1, np.int64)
+    x0 = min(float(x.min()) for x in xs) - cell
+    y0 = min(float(y.min()) for y in ys) - cell
+    wx = max(float(x.max()) for x in xs) - x0
+    wy = max(float(y.max()) for y in ys) - y0
+    nx = np.empty(nlev, np.int64)
+    ny = np.empty(nlev, np.int64)
+    for k in range(nlev):
+        ck = cell * 2**k
+        nx[k] = int(math.floor(wx / ck)) + 2
+        ny[k] = int(math.floor(wy / ck)) + 2
+    if nx[0] * ny[0] > max_cells:
+        raise ValueError(
+            f"neighbour grid of {nx[0]} x {ny[0]} cells (cell {cell:g} m) is too large: "
+            "particles are spread over a very large area compared with their spacing"
+        )
+    return x0, y0, cell, nx, ny
+
+
+@njit(cache=True)
+def _bin(pos, rad, x0, y0, cell, nx, ny):
+    n = pos.shape[0]
+    nlev = nx.shape[0]
+    base = np.zeros(nlev + 1, dtype=np.int64)
+    for k in range(nlev):
+        base[k + 1] = base[k] + nx[k] * ny[k]
+    ncell = base[nlev]
+    cid = np.empty(n, dtype=np.int64)
+    count = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(n):
+        k = 0
+        ck = cell
+        while rad[i] > ck and k < nlev - 1:
+            k += 1
+            ck *= 2.0
+        ix = min(max(int((pos[i, 0] - x0) / ck), 0), nx[k] - 1)
+        iy = min(max(int((pos[i, 1] - y0) / ck), 0), ny[k] - 1)
+        c = base[k] + ix + nx[k] * iy
+        cid[i] = c
+        count[c + 1] += 1
+    for c in range(ncell):
+        count[c + 1] += count[c]
+    fill = count[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cid[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return base, count, order
+
+
+def build_grid(pos, rad, x0, y0, cell, nx, ny):
+    """Bin the source points ``pos`` with search radii ``rad`` (m)."""
+    base, start, order = _bin(pos, rad, x0, y0, cell, nx, ny)
+    return Grid(x0, y0, cell, nx, ny, base, start, order, rad)
+
+
+@njit(cache=True, inline="always")
+def _scan(i, xi, yi, ri, spos, srad, start, order, base, x0, y0, cell, nx, ny, nbr, p, write):
+    cnt = 0
+    ck = cell
+    for k in range(nx.shape[0]):
+        reach = max(1, int(math.ceil(ri / ck)))
+        ix = min(max(int((xi - x0) / ck), 0), nx[k] - 1)
+        iy = min(max(int((yi - y0) / ck), 0), ny[k] - 1)
+        for cy in range(max(iy - reach, 0), min(iy + reach + 1, ny[k])):
+            for cx in range(max(ix - reach, 0), min(ix + reach + 1, nx[k])):
+                c = base[k] + cx + nx[k] * cy
+                for m in range(start[c], start[c + 1]):
+                    j = order[m]
+                    dx = xi - spos[j, 0]
+                    dy = yi - spos[j, 1]
+                    rr = max(ri, srad[j])
+                    if dx * dx + dy * dy < rr * rr:
+                        if write:
+                            nbr[p + cnt] = j
+                        cnt += 1
+        ck *= 2.0
+    return cnt
+
+
+@njit(cache=True, parallel=True)
+def _count(qpos, qrad, nq, spos, srad, start, order, base, x0, y0, cell, nx, ny):
+    cnt = np.zeros(nq + 1, dtype=np.int64)
+    dummy = np.empty(0, dtype=np.int64)
+    for i in prange(nq):
+        cnt[i + 1] = _scan(i, qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
+                           x0, y0, cell, nx, ny, dummy, 0, False)
+    return cnt
+
+
+@njit(cache=True, parallel=True)
+def _fill(qpos, qrad, nq, spos, srad, start, order, base, x0, y0, cell, nx, ny, offs, nbr):
+    for i in prange(nq):
+        _scan(i, qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
+              x0, y0, cell, nx, ny, nbr, offs[i], True)
+
+
+def neighbour_list(qpos, qrad, nq, spos, grid):
+    """CSR neighbours, in the set binned by ``grid`` (positions ``spos``), of the
+    first ``nq`` query points ``qpos`` with radii ``qrad``: (offsets of length
+    nq + 1, indices)."""
+    g = grid
+    cnt = _count(qpos, qrad, nq, spos, g.rad, g.start, g.order, g.base, g.x0, g.y0, g.cell, g.nx, g.ny)
+    offs = np.cumsum(cnt)
+    nbr = np.empty(offs[-1], dtype=np.int64)
+    _fill(qpos, qrad, nq, spos, g.rad, g.start, g.order, g.base, g.x0, g.y0, g.cell, g.nx, g.ny, offs, nbr)
+    return offs, nbr

@@ -1,0 +1,245 @@
+"""SPH sums over neighbour lists: summation heights with variable smoothing
+length, other-phase interpolation, and the momentum right-hand side.
+
+Notation (MODEL.md): phase a in {s, w}; particle I of phase a carries a constant
+volume V_I = Omega_I h_I (eq. 82, m^3 in 2D, m^2 in 1D), position x_I, velocity
+v_I. All functions are gathers: iteration I writes only row I.
+
+Heights (eq. 89 with eq. 96):
+    h_I = sum_J V_J W(x_I - x_J, l_I),   l_I = eta (V_I / h_I)^(1/d)
+solved per particle by Newton on l_I (Rodriguez-Paz & Bonet 2005), with the
+grad-h factor  Omega_I = 1 + l_I / (d h_I) sum_J V_J dW/dl (r_IJ, l_I).
+
+Momentum (MODEL.md section 2, rewritten in conservative partial-pressure form):
+with  h^2 grad n = h_s grad h_w - h_w grad h_s  the paper's eqs. 53-54 become
+    d v_s/dt = -(1/h_s) grad p_s - r g_n grad h_w,
+        p_s = 1/2 g_n h_s (h_s + (1 - r) h_w),  r = rho_w / rho_s,
+    d v_w/dt = -(1/h_w) grad p_w - g_n grad h_s,
+        p_w = 1/2 g_n h_w^2,
+which is algebraically identical (d v_w/dt = -g_n grad h; the solid gets
+-g_n grad h + (1 - r) g_n h grad n / (2 (1 - n))), and the two pressures add
+up to 1/2 rho_m g_n h^2. Discretised as
+    own phase:  -sum_J V_J [p_I/(Om_I h_I^2) gradW(l_I) + p_J/(Om_J h_J^2) gradW(l_J) + Pi_IJ gradW_bar]
+    cross:      -kappa g_n sum_K V_K gradW(r_IK, (l_I + l_K)/2),   kappa = r (solid), 1 (fluid)
+the own-phase sum conserves each phase's momentum and the cross sums cancel
+pair by pair (rho_s V_I r = rho_w V_I), so the mixture momentum is conserved
+exactly, as the mixture equation is conservative. Pi_IJ is Monaghan's
+artificial viscosity (shock capturing) with h_bar the mean phase height.
+The buoyancy part (1 - r) h_w / h_s of p_s / h_s^2 grows without bound as the
+solid fraction goes to zero; h_w is capped at h_s (1 - f_min) / f_min there.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .kernels import kernel_all, kernel_w
+
+# status flags returned by the kernels (checked in Python after the loop)
+FLAG_OK = 0
+FLAG_SUPPORT = 1  # a smoothing length outgrew the neighbour cell
+
+
+@njit(cache=True, parallel=True)
+def summation_heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, grad_h,
+                      h_out, om_out):
+    """Newton solve of h_I = sum_J V_J W(r_IJ, l_I) with l_I = eta (V_I/h_I)^(1/d).
+
+    Updates l (in place, rows < nreal), writes h_out and om_out (grad-h factor).
+    ``l_cap`` is the largest l allowed (thin fronts), ``l_list`` the largest the
+    neighbour list covers. Returns the number of particles that needed more
+    than ``l_list`` (the caller rebuilds the lists with a larger margin).
+    """
+    bad = np.zeros(nreal, dtype=np.int64)
+    for i in prange(nreal):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        li = l[i]
+        target = V[i] * eta**dim
+        capped = False
+        hs = 0.0
+        dsum = 0.0
+        for it in range(maxit):
+            hs = 0.0
+            dsum = 0.0
+            for m in range(offs[i], offs[i + 1]):
+                j = nbr[m]
+                dx = xi - pos[j, 0]
+                dy = yi - pos[j, 1]
+                r = math.sqrt(dx * dx + dy * dy)
+                w, F, dwdl = kernel_all(kernel, dim, r, li)
+                hs += V[j] * w
+                dsum += V[j] * dwdl
+            f = hs - target / li**dim
+            fp = dsum + dim * target / li ** (dim + 1)
+            if fp > 0.0:
+                lnew = li - f / fp
+            else:
+                lnew = eta * (V[i] / hs) ** (1.0 / dim)
+            if lnew < 0.5 * li or lnew > 2.0 * li:
+                lnew = eta * (V[i] / hs) ** (1.0 / dim)
+            cap = min(l_cap[i], l_list[i])
+            capped = False
+            if lnew >= cap:
+                lnew = cap
+                capped = True
+            conv = abs(lnew - li) <= tol * li
+            li = lnew
+            if conv:
+                break
+        # final sums at the converged l
+        hs = 0.0
+        dsum = 0.0
+        for m in range(offs[i], offs[i + 1]):
+            j = nbr[m]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            w, F, dwdl = kernel_all(kernel, dim, r, li)
+            hs += V[j] * w
+            dsum += V[j] * dwdl
+        l[i] = li
+        h_out[i] = hs
+        om = 1.0
+        if grad_h and not capped:
+            om = 1.0 + li / (dim * hs) * dsum
+            if om < 0.2:
+                om = 0.2
+        om_out[i] = om
+        if li >= l_list[i] and l_cap[i] > l_list[i]:
+            bad[i] = 1
+    return bad.sum()
+
+
+@njit(cache=True, parallel=True)
+def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr, kernel, dim,
+                      h_out, vel_out, grad_out):
+    """Other-phase fields at the particles of phase a, from set b.
+
+    h_b(x_I)      = sum_K V_K W(r_IK, l_IK)                   (m)
+    v_b(x_I)      = sum_K w_K v_K W / sum_K w_K W, w_K = V_K/h_K  (Shepard, m/s)
+    grad h_b(x_I) = sum_K V_K gradW(r_IK, l_IK)               (-)
+    with the symmetric l_IK = (l_I + l_K) / 2.
+    """
+    for i in prange(nreal_a):
+        xi = pos_a[i, 0]
+        yi = pos_a[i, 1]
+        hs = 0.0
+        sw = 0.0
+        vx = 0.0
+        vy = 0.0
+        gx = 0.0
+        gy = 0.0
+        for m in range(offs[i], offs[i + 1]):
+            k = nbr[m]
+            dx = xi - pos_b[k, 0]
+            dy = yi - pos_b[k, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            lik = 0.5 * (l_a[i] + l_b[k])
+            w, F, dwdl = kernel_all(kernel, dim, r, lik)
+            hs += V_b[k] * w
+            om = V_b[k] / h_b[k] * w
+            sw += om
+            vx += om * vel_b[k, 0]
+            vy += om * vel_b[k, 1]
+            gx += V_b[k] * F * dx
+            gy += V_b[k] * F * dy
+        h_out[i] = hs
+        if sw > 0.0:
+            vel_out[i, 0] = vx / sw
+            vel_out[i, 1] = vy / sw
+        else:
+            vel_out[i, 0] = 0.0
+            vel_out[i, 1] = 0.0
+        grad_out[i, 0] = gx
+        grad_out[i, 1] = gy
+
+
+@njit(cache=True, parallel=True)
+def shepard_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr, kernel, dim, vel_out):
+    """Shepard interpolation of set b's velocity at the particles of set a (m/s)."""
+    for i in prange(nreal_a):
+        xi = pos_a[i, 0]
+        yi = pos_a[i, 1]
+        sw = 0.0
+        vx = 0.0
+        vy = 0.0
+        for m in range(offs[i], offs[i + 1]):
+            k = nbr[m]
+            dx = xi - pos_b[k, 0]
+            dy = yi - pos_b[k, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            w = kernel_w(kernel, dim, r, 0.5 * (l_a[i] + l_b[k]))
+            om = V_b[k] / h_b[k] * w
+            sw += om
+            vx += om * vel_b[k, 0]
+            vy += om * vel_b[k, 1]
+        if sw > 0.0:
+            vel_out[i, 0] = vx / sw
+            vel_out[i, 1] = vy / sw
+        else:
+            vel_out[i, 0] = 0.0
+            vel_out[i, 1] = 0.0
+
+
+@njit(cache=True, parallel=True)
+def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
+                 alpha, beta, kappa_g, grad_other, g_t, acc):
+    """Acceleration of the real particles of one phase (m/s^2), see the module doc.
+
+    p: partial pressure per unit phase density (m^3/s^2), c: wave speed (m/s),
+    kappa_g: kappa * g_n per particle (m/s^2, 0 where there is no other phase),
+    grad_other: grad h of the other phase at the particle (-), g_t: driving
+    (tangential) gravity per particle (m/s^2).
+    """
+    eps2 = 0.01
+    for i in prange(nreal):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        vxi = vel[i, 0]
+        vyi = vel[i, 1]
+        li = l[i]
+        pi_ = p[i] / (om[i] * h[i] * h[i])
+        ax = 0.0
+        ay = 0.0
+        for m in range(offs[i], offs[i + 1]):
+            j = nbr[m]
+            if j == i:
+                continue
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            lj = l[j]
+            wi, Fi, _a = kernel_all(kernel, dim, r, li)
+            wj, Fj, _b = kernel_all(kernel, dim, r, lj)
+            if Fi == 0.0 and Fj == 0.0:
+                continue
+            pj_ = p[j] / (om[j] * h[j] * h[j])
+            coef = pi_ * Fi + pj_ * Fj
+            if alpha > 0.0 or beta > 0.0:
+                vr = (vxi - vel[j, 0]) * dx + (vyi - vel[j, 1]) * dy
+                if vr < 0.0:
+                    lb = 0.5 * (li + lj)
+                    mu = lb * vr / (r * r + eps2 * lb * lb)
+                    hb = 0.5 * (h[i] + h[j])
+                    cb = 0.5 * (c[i] + c[j])
+                    Pi = (-alpha * cb * mu + beta * mu * mu) / hb
+                    coef += Pi * 0.5 * (Fi + Fj)
+            ax -= V[j] * coef * dx
+            ay -= V[j] * coef * dy
+        acc[i, 0] = ax - kappa_g[i] * grad_other[i, 0] + g_t[i, 0]
+        acc[i, 1] = ay - kappa_g[i] * grad_other[i, 1] + g_t[i, 1]
+
+
+@njit(cache=True)
+def cfl_dt(l, c, vel, nreal, cfl):
+    """dt = cfl * min_I l_I / (c_I + |v_I|)  (paper eq. 95 with l the smoothing length)."""
+    dt = 1e300
+    for i in range(nreal):
+        s = c[i] + math.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2)
+        if s > 0.0:
+            d = l[i] / s
+            if d < dt:
+                dt = d
+    return cfl * dt

@@ -1,0 +1,1 @@
+"""Pointwise physical laws (drag, basal friction) as small @njit functions."""

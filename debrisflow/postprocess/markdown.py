@@ -1,0 +1,169 @@
+"""``report.md``: the human-readable rendering of a report dict
+(:func:`debrisflow.postprocess.report.build_report`)."""
+
+from __future__ import annotations
+
+from typing import List, Sequence
+
+#: At most this many rows of the front-against-time table.
+FRONT_TABLE_ROWS = 11
+
+
+def _f(x, digits: int = 5) -> str:
+    if x is None:
+        return "–"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int):
+        return str(x)
+    if isinstance(x, float):
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+def _table(header: Sequence[str], rows: List[Sequence]) -> List[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(_f(c) if not isinstance(c, str) else c for c in row) + " |" for row in rows]
+    return lines + [""]
+
+
+def _sample(n: int, k: int) -> List[int]:
+    """Up to k indices spread evenly over range(n), always with the first and last."""
+    if n <= k:
+        return list(range(n))
+    return sorted({round(i * (n - 1) / (k - 1)) for i in range(k)})
+
+
+def render_markdown(report: dict) -> str:
+    """The Markdown text of ``report``; incomplete results get a warning first."""
+    units = report.get("units", {})
+    vol_u, mass_u = units.get("volume", ""), units.get("mass", "")
+    phases = report.get("phases", {})
+    names = list(phases)
+    lines: List[str] = []
+    if not report.get("complete", False):
+        status = report.get("status")
+        why = {"running": "The run never finished (killed, or still running)",
+               "interrupted": "The run was interrupted", "failed": "The run failed"}.get(status, f"Status '{status}'")
+        msg = f": {report['status_message']}" if report.get("status_message") else ""
+        lines += [
+            f"> **WARNING: INCOMPLETE RESULTS.** {why}{msg}.",
+            f"> The numbers below describe the last snapshot written (t = {_f(report.get('time_final_s'))} s), "
+            "not the end of the run.",
+        ]
+        if report.get("superseded_complete"):
+            lines.append(f"> An earlier complete result is still in `{report['superseded_complete']}`.")
+        lines.append("")
+    title = report.get("case", {}).get("title") or "(untitled case)"
+    lines += [f"# Debris-flow run report: {title}", ""]
+    cfg = report.get("settings", {})
+    v = report.get("versions", {})
+    lines += _table(
+        ["Item", "Value"],
+        [
+            ["Status", f"{report.get('status')}" + (f" ({report['status_message']})" if report.get("status_message") else "")],
+            ["Complete", _f(bool(report.get("complete")))],
+            ["Case hash", _f(report.get("case", {}).get("hash"))],
+            ["Results file", f"`{report.get('source')}`"],
+            ["Dimension", _f(cfg.get("dimension"))],
+            ["Snapshots", f"{report.get('snapshots')} (t = {_f(report.get('time_initial_s'))} to {_f(report.get('time_final_s'))} s)"],
+            ["Runout direction", _f(cfg.get("runout_direction"))],
+            ["Front threshold", f"{_f(cfg.get('front_threshold_m'))} m"],
+            ["Deposit speed", f"{_f(cfg.get('deposit_speed_m_s'))} m/s"],
+            ["Height convention", _f(report.get("height_convention"))],
+            ["Versions", f"debrisflow {_f(v.get('debrisflow'))}, numpy {_f(v.get('numpy'))}, numba {_f(v.get('numba'))}, format {_f(v.get('format_version'))}"],
+            ["Report generated", _f(report.get("generated"))],
+        ],
+    )
+    if names:
+        lines += _phase_tables(phases, names, vol_u, mass_u, cfg)
+    run = report.get("run")
+    if run:
+        parts = ", ".join(f"{k} {val}" for k, val in run.get("particles", {}).items())
+        removed = ", ".join(f"{k} {val}" for k, val in run.get("removed", {}).items())
+        lines += ["## Run statistics", ""]
+        lines += _table(
+            ["Item", "Value"],
+            [
+                ["Status", _f(run.get("status")) + (f" ({run['message']})" if run.get("message") else "")],
+                ["End time (s)", _f(run.get("end_time_s"))],
+                ["Steps", _f(run.get("steps"))],
+                ["dt min / max (s)", f"{_f(run.get('dt_min_s'))} / {_f(run.get('dt_max_s'))}"],
+                ["Wall time (s)", _f(run.get("wall_time_s"), 4)],
+                ["Particles", parts or "–"],
+                ["Removed particles", removed or "–"],
+            ],
+        )
+    if report.get("warnings"):
+        lines += ["## Warnings", ""] + [f"- {w}" for w in report["warnings"]] + [""]
+    return "\n".join(lines)
+
+
+def _phase_tables(phases, names, vol_u, mass_u, cfg) -> List[str]:
+    def row(label, unit, get):
+        return [label, unit] + [get(phases[p]) for p in names]
+
+    header = ["Quantity", "Unit"] + names
+    lines = ["## Fronts and runout", ""]
+    lines += _table(
+        header,
+        [
+            row("Density", "kg/m^3", lambda r: r.get("density_kg_m3")),
+            row("Initial rear / front", "m", lambda r: f"{_f(r['initial_rear_m'])} / {_f(r['initial_front_m'])}"),
+            row("Final rear", "m", lambda r: r["rear_m"]),
+            row("Final front", "m", lambda r: r["front_m"]),
+            row("Final extent (front - rear)", "m", lambda r: r["extent_m"]),
+            row("**Runout** (final - initial front)", "m", lambda r: r["runout_m"]),
+            row("Maximum speed", "m/s", lambda r: r["max_speed_m_s"]),
+            row("  at time", "s", lambda r: r["max_speed_time_s"]),
+            row("Particles (initial / final)", "-", lambda r: f"{r['particles_initial']} / {r['particles_final']}"),
+        ],
+    )
+    lines += [
+        "## Deposit",
+        "",
+        f"Particles slower than {_f(cfg.get('deposit_speed_m_s'))} m/s with height at least "
+        f"{_f(cfg.get('front_threshold_m'))} m at the last snapshot.",
+        "",
+    ]
+    lines += _table(
+        header,
+        [
+            row("Particles", "-", lambda r: r["deposit"]["particles"]),
+            row("Rear", "m", lambda r: r["deposit"]["rear_m"]),
+            row("Front", "m", lambda r: r["deposit"]["front_m"]),
+            row("Extent", "m", lambda r: r["deposit"]["extent_m"]),
+            row("Volume", vol_u, lambda r: r["deposit"]["volume"]),
+            row("Maximum height", "m", lambda r: r["deposit"]["max_height_m"]),
+        ],
+    )
+    lines += ["## Mass balance", ""]
+    lines += _table(
+        header,
+        [
+            row("Initial mass", mass_u, lambda r: r["mass"]["initial"]),
+            row("Final mass", mass_u, lambda r: r["mass"]["final"]),
+            row("Lost", mass_u, lambda r: r["mass"]["lost"]),
+            row("Lost, relative", "-", lambda r: r["mass"]["relative_loss"]),
+        ],
+    )
+    lines += _front_table(phases, names)
+    return lines
+
+
+def _front_table(phases, names) -> List[str]:
+    series = {p: phases[p]["front_vs_time"]["data"] for p in names}
+    base = series[names[0]]
+    if not base:
+        return []
+    same = all(len(series[p]) == len(base) for p in names)
+    cols = names if same else names[:1]
+    rows = []
+    for i in _sample(len(base), FRONT_TABLE_ROWS):
+        rows.append([base[i][0]] + [series[p][i][1] for p in cols])
+    src = phases[names[0]]["front_vs_time"]["source"]
+    return (
+        ["## Front position against time", "", f"Sampled from the {src} (full series in report.json).", ""]
+        + _table(["t (s)"] + [f"{p} front (m)" for p in cols], rows)
+    )
+

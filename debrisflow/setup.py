@@ -1,0 +1,279 @@
+"""Lowering: a validated :class:`~debrisflow.config.schema.Case` becomes plain
+arrays and floats (:class:`Setup`) for the engine. Nothing after this sees a
+pydantic object or a string-valued law.
+
+Particles are seeded on a regular lattice of spacing dx inside each region
+(rings for a disk), one particle per lattice site and phase where that phase's
+height is positive, with volume ``V = c h dx^d`` where ``c`` calibrates the
+kernel's lattice sum (``kernels.lattice_volume_factor``) so that the summed
+height equals the intended one in the bulk at t = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from .config import schema as S
+from .numerics.kernels import KERNEL_IDS, lattice_volume_factor
+from .physics import drag as D
+from .physics import friction as Fr
+
+INTEGRATORS = ("euler", "ssprk2", "ssprk3", "rk4")
+
+
+@dataclass
+class PhaseSetup:
+    name: str
+    density: float
+    pos: np.ndarray  # N x 2 (case / slope coordinates; y = 0 in 1D)
+    vel: np.ndarray  # N x 2
+    V: np.ndarray  # N, constant volume (m^3 in 2D, m^2 in 1D)
+    h0: np.ndarray  # N, intended initial height (m)
+
+    @property
+    def n(self) -> int:
+        return self.V.shape[0]
+
+
+@dataclass
+class Setup:
+    dim: int
+    g: float
+    # numerics
+    kernel: int
+    eta: float
+    growth: float
+    grad_h: bool
+    integrator: str
+    cfl: float
+    dt_max: float
+    dt_min: float
+    alpha: float
+    beta: float
+    min_solid_fraction: float
+    dx: float
+    # bed: normal and tangential gravity (uniform for flat beds and planes)
+    g_n: float
+    g_t: np.ndarray  # (2,)
+    slope_angle: float  # rad, 0 on a flat bed
+    slope_dir: np.ndarray  # (2,) unit downslope direction in the case frame
+    # laws
+    drag_law: int
+    drag_p: tuple
+    solid_law: int
+    tan_phi: float
+    xi: float
+    stress_mode: int
+    fluid_law: int
+    n_manning: float
+    # geometry
+    walls_1d: np.ndarray  # (K,) x positions
+    walls_2d: np.ndarray  # (K, 4) segments x0 y0 x1 y1
+    # time
+    t_end: float
+    snapshot_times: np.ndarray
+    monitor_interval: float
+    stop_ke_fraction: float
+    stop_min_time: float
+    max_steps: int
+    # output
+    front_threshold: float
+    deposit_speed: float
+    runout_direction: np.ndarray  # (2,), map frame
+    threads: int
+    phases: Dict[str, PhaseSetup] = field(default_factory=dict)
+
+    def to_map(self, pos: np.ndarray) -> np.ndarray:
+        """Case (slope-aligned) coordinates -> map (horizontal) coordinates, N x 2.
+
+        On an inclined plane the along-slope coordinate s = x . d shortens to
+        s cos(theta) on the map; the cross-slope one is unchanged."""
+        if self.slope_angle == 0.0:
+            return pos
+        d = self.slope_dir
+        s = pos @ d
+        return pos - np.outer(s * (1.0 - math.cos(self.slope_angle)), d)
+
+
+# ------------------------------------------------------------------ seeding
+def _lattice_1d(a: float, b: float, dx: float):
+    n = max(1, int(round((b - a) / dx)))
+    step = (b - a) / n
+    x = a + (np.arange(n) + 0.5) * step
+    return np.column_stack([x, np.zeros(n)]), np.full(n, step)
+
+
+def _lattice_2d(x0, x1, y0, y1, dx):
+    nx = max(1, int(round((x1 - x0) / dx)))
+    ny = max(1, int(round((y1 - y0) / dx)))
+    sx, sy = (x1 - x0) / nx, (y1 - y0) / ny
+    gx, gy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * sx, y0 + (np.arange(ny) + 0.5) * sy)
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    return pts, np.full(pts.shape[0], sx * sy)
+
+
+def _inside_polygon(pts: np.ndarray, verts: np.ndarray) -> np.ndarray:
+    """Even-odd rule, vectorised over points."""
+    x, y = pts[:, 0], pts[:, 1]
+    inside = np.zeros(len(pts), dtype=bool)
+    n = len(verts)
+    for i in range(n):
+        x1, y1 = verts[i]
+        x2, y2 = verts[(i + 1) % n]
+        cond = (y1 > y) != (y2 > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xc = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+        inside ^= cond & (x < xc)
+    return inside
+
+
+def _rings(center, radius, dx):
+    """Concentric rings of spacing dx (Rodriguez-Paz & Bonet's cylindrical dam break)."""
+    nr = max(1, int(round(radius / dx)))
+    dr = radius / nr
+    pts, areas = [], []
+    for k in range(nr):
+        r = (k + 0.5) * dr
+        m = max(1, int(round(2.0 * math.pi * r / dr)))
+        th = (np.arange(m) + 0.5 * (k % 2)) * 2.0 * math.pi / m
+        pts.append(np.column_stack([center[0] + r * np.cos(th), center[1] + r * np.sin(th)]))
+        areas.append(np.full(m, 2.0 * math.pi * r * dr / m))
+    return np.vstack(pts), np.concatenate(areas)
+
+
+def seed_region(reg: S.Region, dx: float):
+    """Lattice points (N x 2), their plan areas (N), and the height profile factor (N)."""
+    s = reg.region
+    if s.shape == "interval":
+        pts, area = _lattice_1d(s.x_min, s.x_max, dx)
+    elif s.shape == "rectangle":
+        pts, area = _lattice_2d(s.x_min, s.x_max, s.y_min, s.y_max, dx)
+    elif s.shape == "polygon":
+        v = np.asarray(s.vertices, dtype=float)
+        x0, y0 = v.min(axis=0)
+        x1, y1 = v.max(axis=0)
+        x0, y0 = math.floor(x0 / dx) * dx, math.floor(y0 / dx) * dx
+        pts, area = _lattice_2d(x0, x0 + math.ceil((x1 - x0) / dx) * dx, y0, y0 + math.ceil((y1 - y0) / dx) * dx, dx)
+        keep = _inside_polygon(pts, v)
+        pts, area = pts[keep], area[keep]
+    else:  # disk
+        pts, area = _rings(s.center, s.radius, dx)
+    prof = np.ones(len(pts))
+    if reg.profile == "paraboloid":
+        r2 = ((pts - np.asarray(s.center)) ** 2).sum(axis=1)
+        prof = np.clip(1.0 - r2 / s.radius**2, 0.0, None)
+    return pts, area, prof
+
+
+# ------------------------------------------------------------------ lowering
+def _snapshot_times(t: S.Time) -> np.ndarray:
+    if t.snapshot_times is not None:
+        ts = sorted(set([0.0] + [float(x) for x in t.snapshot_times] + [t.end]))
+    else:
+        dt = t.snapshot_interval or t.end / 10.0
+        n = int(math.floor(t.end / dt + 1e-9))
+        ts = sorted(set([i * dt for i in range(n + 1)] + [t.end]))
+    return np.asarray(ts)
+
+
+def lower(case: S.Case) -> Setup:
+    """Validated case -> :class:`Setup` (arrays and floats)."""
+    d = case.dimension
+    num = case.numerics
+    g = case.gravity
+    dx = num.particle_spacing
+    if isinstance(case.bed, S.InclinedPlaneBed):
+        th = math.radians(case.bed.angle_deg)
+        a = math.radians(case.bed.direction_deg)
+        sdir = np.array([math.cos(a), math.sin(a)]) if d == 2 else np.array([math.copysign(1.0, math.cos(a)), 0.0])
+    else:
+        th, sdir = 0.0, np.array([1.0, 0.0])
+    g_n = g * math.cos(th)
+    g_t = g * math.sin(th) * sdir
+
+    solid, fluid = case.phases.solid, case.phases.fluid
+    rho_w = fluid.density if fluid else 0.0
+    # drag
+    if isinstance(case.drag, S.DarcyDrag):
+        drag_law, drag_p = D.DRAG_DARCY, (case.drag.viscosity / case.drag.permeability, 0.0)
+    elif isinstance(case.drag, S.AndersonDrag):
+        drag_law, drag_p = D.DRAG_ANDERSON, (case.drag.terminal_velocity, case.drag.exponent)
+    else:
+        drag_law, drag_p = D.DRAG_NONE, (0.0, 0.0)
+    # basal laws
+    s_law, tan_phi, xi, stress = Fr.BASAL_NONE, 0.0, 1.0, Fr.STRESS_TOTAL
+    if solid is not None:
+        b = solid.basal
+        if isinstance(b, S.CoulombFriction):
+            s_law, tan_phi = Fr.BASAL_COULOMB, math.tan(math.radians(b.friction_angle_deg))
+        elif isinstance(b, S.VoellmyFriction):
+            s_law, tan_phi, xi = Fr.BASAL_VOELLMY, math.tan(math.radians(b.friction_angle_deg)), b.turbulence
+        stress = Fr.STRESS_EFFECTIVE if (solid.basal_normal_stress == "effective" and fluid is not None) else Fr.STRESS_TOTAL
+    w_law, n_man = Fr.BASAL_NONE, 0.0
+    if fluid is not None and isinstance(fluid.basal, S.ManningFriction):
+        w_law, n_man = Fr.BASAL_MANNING, fluid.basal.coefficient
+
+    # particles
+    c = lattice_volume_factor(num.kernel, d, num.smoothing_ratio) if num.calibrate_volumes else 1.0
+    acc = {"solid": [], "fluid": []}
+    for reg in case.initial:
+        pts, area, prof = seed_region(reg, dx)
+        hs, hw = reg.phase_heights()
+        vel = np.zeros((len(pts), 2))
+        if reg.velocity is not None:
+            vel[:, :d] = reg.velocity
+        for name, hv in (("solid", hs), ("fluid", hw)):
+            if hv <= 0.0:
+                continue
+            h = hv * prof
+            keep = h > 0.0
+            acc[name].append((pts[keep], vel[keep], c * h[keep] * area[keep], h[keep]))
+    phases = {}
+    for name, spec in (("solid", solid), ("fluid", fluid)):
+        if spec is None or not acc[name]:
+            continue
+        pos = np.vstack([a[0] for a in acc[name]])
+        vel = np.vstack([a[1] for a in acc[name]])
+        V = np.concatenate([a[2] for a in acc[name]])
+        h0 = np.concatenate([a[3] for a in acc[name]])
+        phases[name] = PhaseSetup(name, spec.density, np.ascontiguousarray(pos), np.ascontiguousarray(vel), V, h0)
+
+    walls_1d = np.array([w.x for w in case.walls if isinstance(w, S.PointWall)], dtype=float)
+    segs = []
+    for w in case.walls:
+        if isinstance(w, S.PolylineWall):
+            pts = list(w.points) + ([w.points[0]] if w.closed else [])
+            for p, q in zip(pts[:-1], pts[1:]):
+                segs.append([p[0], p[1], q[0], q[1]])
+    walls_2d = np.array(segs, dtype=float).reshape(-1, 4)
+
+    visc = num.viscosity
+    alpha, beta = (visc.alpha, visc.beta) if isinstance(visc, S.MonaghanViscosity) else (0.0, 0.0)
+    t = case.time
+    stop = t.stop
+    out = case.output
+    if out.runout_direction is not None:
+        rd = np.zeros(2)
+        rd[:d] = out.runout_direction
+    else:
+        rd = sdir.copy()
+    nrm = np.linalg.norm(rd)
+    rd = rd / nrm if nrm > 0 else np.array([1.0, 0.0])
+    return Setup(
+        dim=d, g=g, kernel=KERNEL_IDS[num.kernel], eta=num.smoothing_ratio, growth=num.max_smoothing_growth,
+        grad_h=num.grad_h, integrator=num.integrator, cfl=num.cfl, dt_max=num.dt_max, dt_min=num.dt_min,
+        alpha=alpha, beta=beta, min_solid_fraction=num.min_solid_fraction, dx=dx,
+        g_n=g_n, g_t=g_t, slope_angle=th, slope_dir=sdir,
+        drag_law=drag_law, drag_p=drag_p, solid_law=s_law, tan_phi=tan_phi, xi=xi, stress_mode=stress,
+        fluid_law=w_law, n_manning=n_man, walls_1d=walls_1d, walls_2d=walls_2d,
+        t_end=t.end, snapshot_times=_snapshot_times(t),
+        monitor_interval=out.monitor_interval or t.end / 200.0,
+        stop_ke_fraction=stop.kinetic_energy_fraction if stop else 0.0,
+        stop_min_time=stop.min_time if stop else 0.0, max_steps=t.max_steps,
+        front_threshold=out.front_threshold, deposit_speed=out.deposit_speed, runout_direction=rd,
+        threads=num.threads, phases=phases,
+    )
