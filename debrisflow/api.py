@@ -1,6 +1,301 @@
-"""The Python interface of debrisflow (used by the command line).
+"""The Python interface of debrisflow: what the command line and the tests call.
 
-run_case and postprocess are added by the engine work.
+    from debrisflow import api
+
+    loaded = api.load_case("cases/paper/dambreak_4_2_drag.yaml", ["time.end=5"])
+    result = api.run_case(loaded, output="runs/drag", progress=False)
+    result.status, result.report["phases"]["solid"]["runout_m"]
+    again = api.postprocess("runs/drag")        # rebuild report and plots
+
+:func:`run_case` lowers the case, runs the engine with the snapshot writer and
+the progress display as observers, finishes (or aborts) the HDF5 file, then
+writes ``report.json``, ``report.md`` and the plots. Its guarantees:
+
+* a run that ends well (``complete`` or ``stopped_at_rest``) leaves
+  ``<output>/snapshots.h5``; any other ending, including an exception or a
+  Ctrl-C anywhere while the file is open, leaves ``snapshots.partial.h5``
+  marked ``failed`` / ``interrupted`` (``docs/output_format.md``);
+* an interrupted run re-raises :class:`KeyboardInterrupt` after marking the
+  file (the command line exits 130);
+* a failure while building the report or the plots is logged and named in
+  ``RunResult.message``; it never touches the snapshot file.
+
+With ``output.snapshots: false`` only the initial and the final state are
+written as snapshots (plus the full time series): the report needs both for
+its runout, deposit and mass balance. The final state is held in memory and
+written when the run ends, so a run killed hard keeps only the initial one.
 """
 
-from debrisflow.config.loader import CaseError, load_case  # noqa: F401
+from __future__ import annotations
+
+import logging
+import os
+import pathlib
+import traceback
+from dataclasses import dataclass, field
+from typing import List, Optional, Union
+
+from debrisflow.config.loader import CaseError, LoadedCase, load_case  # noqa: F401
+from debrisflow.io.layout import PARTIAL_FILE, SNAPSHOTS_FILE, SUCCESS, json_text
+from debrisflow.records import RunStats, Snapshot
+
+PathLike = Union[str, os.PathLike]
+
+log = logging.getLogger(__name__)
+
+#: Root attribute ``coordinates`` of the HDF5 file.
+COORDINATES = "map"
+COORDINATES_DESCRIPTION = (
+    "position and velocity are in map coordinates: on an inclined plane the horizontal "
+    "projection of the along-slope ones (x_map = s cos(theta) along the downslope direction); "
+    "the along-slope (case-frame) positions are in the dataset 'surface_position', present on "
+    "inclined planes only"
+)
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_case` returns.
+
+    ``status``: complete | stopped_at_rest | failed (an interrupted run raises
+    KeyboardInterrupt instead). ``message``: why the run stopped, plus any
+    report or plot failure. ``snapshots_path``: the HDF5 file written
+    (``snapshots.h5``, or ``snapshots.partial.h5`` for a failed run).
+    ``report``: the report dict (None if it could not be built)."""
+
+    status: str
+    message: str
+    output_dir: pathlib.Path
+    stats: RunStats
+    report: Optional[dict] = None
+    report_paths: List[pathlib.Path] = field(default_factory=list)
+    plot_paths: List[pathlib.Path] = field(default_factory=list)
+    snapshots_path: Optional[pathlib.Path] = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status in SUCCESS
+
+
+@dataclass
+class PostResult:
+    """What :func:`postprocess` returns. ``complete`` is False for results of a
+    failed, interrupted or killed run (then ``message`` says why)."""
+
+    complete: bool
+    report_paths: List[pathlib.Path]
+    plot_paths: List[pathlib.Path]
+    message: str
+    report: Optional[dict] = None
+
+
+# ------------------------------------------------------------------ helpers
+def root_attributes(loaded: LoadedCase, threads: Optional[int] = None) -> dict:
+    """The root attributes of ``snapshots.h5`` for ``loaded`` (docs/output_format.md);
+    ``threads``: the numba threads the run uses (default: the current count)."""
+    import numba
+    import numpy as np
+
+    import debrisflow
+
+    case = loaded.case
+    inclined = case.bed.type == "inclined_plane"
+    attrs = {
+        "debrisflow_version": debrisflow.__version__,
+        "case_hash": loaded.case_hash,
+        "case_yaml": loaded.yaml_text,
+        "case_file": str(loaded.path),
+        "overrides": json_text(list(loaded.overrides)),
+        "title": case.title,
+        "dimension": int(case.dimension),
+        "numpy_version": np.__version__,
+        "numba_version": numba.__version__,
+        "numba_threads": int(threads if threads is not None else numba.get_num_threads()),
+        "height_convention": "bed_normal" if inclined else "vertical",
+        "coordinates": COORDINATES,
+        "coordinates_description": COORDINATES_DESCRIPTION,
+        "gravity": float(case.gravity),
+    }
+    if inclined:
+        attrs["slope_angle_deg"] = float(case.bed.angle_deg)
+        attrs["slope_direction_deg"] = float(case.bed.direction_deg)
+    for name in ("solid", "fluid"):
+        phase = getattr(case.phases, name)
+        if phase is not None:
+            attrs[f"{name}_density"] = float(phase.density)
+    return attrs
+
+
+class _EndpointSnapshots:
+    """Observer for ``output.snapshots: false``: passes every monitor row to the
+    writer but only the first and the last snapshot (the last is held in memory
+    until :meth:`flush`)."""
+
+    def __init__(self, writer):
+        self.writer = writer
+        self.first_written = False
+        self.pending: Optional[Snapshot] = None
+
+    def on_snapshot(self, snap: Snapshot) -> None:
+        if not self.first_written:
+            self.writer.write_snapshot(snap)
+            self.first_written = True
+        else:
+            self.pending = snap
+
+    def on_monitor(self, row) -> None:
+        self.writer.write_monitor(row)
+
+    def on_progress(self, *args) -> None:
+        pass
+
+    def flush(self) -> None:
+        if self.pending is not None and not self.writer.closed:
+            snap, self.pending = self.pending, None
+            self.writer.write_snapshot(snap)
+
+
+def _output_dir(loaded: LoadedCase, output: Optional[PathLike]) -> pathlib.Path:
+    out = pathlib.Path(output).expanduser() if output is not None else loaded.output_dir
+    out = out.resolve()
+    if out.exists() and not out.is_dir():
+        raise CaseError(f"output directory {out} exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CaseError(f"cannot create the output directory {out}: {exc.strerror or exc}") from None
+    return out
+
+
+def _reports(results_dir: pathlib.Path, plots: bool):
+    """Build and write the report (and the plots): (report, report_paths,
+    plot_paths, problems). Failures are logged and returned as text."""
+    from debrisflow.io import open_results
+    from debrisflow.postprocess.report import build_report, write_reports
+
+    problems: List[str] = []
+    report, report_paths, plot_paths = None, [], []
+    try:
+        results = open_results(results_dir)
+    except Exception as exc:  # noqa: BLE001 - reported, the snapshots stay
+        log.exception("cannot read the results in %s", results_dir)
+        return None, [], [], [f"cannot read the results: {type(exc).__name__}: {exc}"]
+    try:
+        report = build_report(results)
+        report_paths = write_reports(report, results_dir)
+    except Exception as exc:  # noqa: BLE001
+        log.exception("the report of %s failed", results_dir)
+        problems.append(f"report failed: {type(exc).__name__}: {exc}")
+    if plots:
+        try:
+            from debrisflow.postprocess.plots import draw_plots
+
+            plot_paths = draw_plots(results, results_dir)
+        except Exception as exc:  # noqa: BLE001
+            log.exception("the plots of %s failed", results_dir)
+            problems.append(f"plots failed: {type(exc).__name__}: {exc}")
+    return report, report_paths, plot_paths, problems
+
+
+# ------------------------------------------------------------------ run_case
+def run_case(loaded: LoadedCase, output: Optional[PathLike] = None, progress: bool = True) -> RunResult:
+    """Run a loaded case; write snapshots, report and plots into the output directory.
+
+    ``output``: the output directory (default: ``output.directory`` of the
+    case, relative to the case file). ``progress``: show the progress bar (only
+    on a terminal). Returns a :class:`RunResult`; raises :class:`CaseError`
+    for an unusable output directory and :class:`KeyboardInterrupt` after
+    marking the results of an interrupted run incomplete."""
+    from debrisflow.setup import lower
+
+    case = loaded.case
+    out = _output_dir(loaded, output)
+    setup = lower(case)
+    return _run(loaded, out, setup, progress)
+
+
+def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunResult:
+    """run_case after lowering: the writer's whole life, then the reports."""
+    from debrisflow import engine
+    from debrisflow.io import SnapshotWriter
+    from debrisflow.io.snapshots import OutputBusyError
+    from debrisflow.progress import ProgressDisplay
+
+    case = loaded.case
+    try:
+        writer = SnapshotWriter(out / SNAPSHOTS_FILE, root_attributes(loaded, engine.choose_threads(setup)))
+    except OutputBusyError as exc:
+        raise CaseError(str(exc)) from None
+    except OSError as exc:
+        raise CaseError(f"cannot write {out / PARTIAL_FILE}: {exc}") from None
+
+    sink = writer if case.output.snapshots else _EndpointSnapshots(writer)
+    label = case.title or loaded.path.stem
+    crashed = False
+    try:
+        try:
+            with ProgressDisplay(enabled=progress, label=label) as display:
+                stats = engine.run(setup, observers=[sink, display])
+        except Exception as exc:  # noqa: BLE001 - a bug or a breakdown: mark the file, report it
+            log.error("the run of %s raised:\n%s", loaded.path, traceback.format_exc())
+            stats = RunStats(status="failed", message=f"{type(exc).__name__}: {exc}",
+                             particles={k: p.n for k, p in setup.phases.items()})
+            crashed = True
+        if isinstance(sink, _EndpointSnapshots):
+            try:  # the final (or last good) state
+                sink.flush()
+            except Exception:  # noqa: BLE001 - e.g. the writer broke in the crash
+                if not crashed:
+                    raise
+        if stats.status == "interrupted":
+            writer.abort(stats)
+            raise KeyboardInterrupt(stats.message)
+        if stats.status in SUCCESS:
+            snap_path = writer.finish(stats)
+        else:
+            snap_path = writer.abort(stats)
+    except BaseException as exc:
+        if not writer.closed:  # a Ctrl-C or an error outside engine.run
+            status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+            try:
+                writer.abort(RunStats(status=status, message=f"{type(exc).__name__}: {exc}"
+                                      if status == "failed" else "interrupted by the user (Ctrl-C)"))
+            except Exception:  # noqa: BLE001 - never mask the original exception
+                pass
+        raise
+
+    report, report_paths, plot_paths, problems = _reports(out, case.output.plots)
+    message = "; ".join([m for m in [stats.message] + problems if m])
+    return RunResult(status=stats.status, message=message, output_dir=out, stats=stats, report=report,
+                     report_paths=list(report_paths), plot_paths=list(plot_paths),
+                     snapshots_path=pathlib.Path(snap_path))
+
+
+# --------------------------------------------------------------- postprocess
+def postprocess(output_dir: PathLike) -> PostResult:
+    """Rebuild ``report.json``, ``report.md`` and the plots of the results in
+    ``output_dir`` (the latest run there, see :func:`debrisflow.io.open_results`).
+
+    Raises FileNotFoundError when the directory holds no snapshot file, and
+    :class:`CaseError` when the file cannot be read."""
+    from debrisflow.io import open_results
+    from debrisflow.postprocess.plots import draw_plots
+    from debrisflow.postprocess.report import build_report, write_reports
+
+    out = pathlib.Path(output_dir).expanduser()
+    if not out.is_dir():
+        raise FileNotFoundError(f"{out} is not a directory of results (no such directory)")
+    if not ((out / SNAPSHOTS_FILE).is_file() or (out / PARTIAL_FILE).is_file()):
+        raise FileNotFoundError(
+            f"neither {SNAPSHOTS_FILE} nor {PARTIAL_FILE} is in {out}: is it the output "
+            "directory of a `debrisflow run` (its output.directory, or --output)?"
+        )
+    try:
+        results = open_results(out)
+    except OSError as exc:
+        raise CaseError(f"cannot read the results in {out}: {exc}") from None
+    report = build_report(results)
+    report_paths = write_reports(report, out)
+    plot_paths = draw_plots(results, out)
+    return PostResult(complete=bool(results.complete), report_paths=list(report_paths),
+                      plot_paths=list(plot_paths), message=results.describe_status(), report=report)

@@ -141,9 +141,10 @@ class Engine:
                 a, b = ev[k], ev[o]
                 offs, nbr = neighbour_list(a.pos, rads[k], a.n, b.pos, grids[o])
                 a.cross = (offs, nbr)
-                sph.cross_interpolate(a.pos, self._ext(a.l, a.parent), a.n, b.pos, b.V, self._ext(b.h, b.parent),
-                                      self._ext(b.l, b.parent), b.vel, offs, nbr, s.kernel, s.dim,
+                la, hb, lb = self._ext(a.l, a.parent), self._ext(b.h, b.parent), self._ext(b.l, b.parent)
+                sph.cross_interpolate(a.pos, la, a.n, b.pos, b.V, hb, lb, b.vel, offs, nbr, s.kernel, s.dim,
                                       a.h_oth, a.v_oth, grad[k])
+                sph.interp_velocity(a.pos, la, a.n, b.pos, b.V, hb, lb, b.vel, offs, nbr, s.kernel, s.dim, a.v_oth)
         # pressures and accelerations
         for k in self.names:
             e = ev[k]
@@ -226,7 +227,7 @@ class Engine:
                 b = ev1[o]
                 offs, nbr = e.cross[0], e.cross[1]
                 vs_all = np.vstack([vel_star[o], mirror_velocity(vel_star[o], b.normal, b.parent)]) if b.parent.size else vel_star[o]
-                sph.shepard_velocity(e.pos, self._ext(e.l, e.parent), e.n, b.pos, b.V, self._ext(b.h, b.parent),
+                sph.interp_velocity(e.pos, self._ext(e.l, e.parent), e.n, b.pos, b.V, self._ext(b.h, b.parent),
                                      self._ext(b.l, b.parent), vs_all, offs, nbr, s.kernel, s.dim, v_oth_s)
             res = np.empty_like(vel_star[k])
             local_update(k == "solid", e.n, e.h, e.h_oth, self._g_n[k], self.vel[k], vel_star[k], v_oth_n, v_oth_s,
@@ -264,6 +265,9 @@ class Engine:
             return v
         return self.s.to_map(v)
 
+    def max_speed(self) -> float:
+        return max(diag.max_speed(self.vel[k]) for k in self.names)
+
     def kinetic_energy(self) -> float:
         return sum(diag.kinetic_energy(self.vel[k], self.V[k], self.rho[k]) for k in self.names)
 
@@ -287,8 +291,27 @@ def run(setup: Setup, observers: List = (), log=None) -> RunStats:
     interrupted | failed. A failure or Ctrl-C still emits the last good state
     as a snapshot before returning.
     """
+    previous_threads = numba.get_num_threads()
+    numba.set_num_threads(choose_threads(setup))
+    try:
+        return _run(setup, observers)
+    finally:
+        numba.set_num_threads(previous_threads)
+
+
+SERIAL_BELOW = 4000  # particles: below this one thread beats the pool's start-up and contention
+
+
+def choose_threads(setup: Setup) -> int:
+    """numerics.threads if set, else one thread for small runs and all cores otherwise."""
+    pool = numba.config.NUMBA_NUM_THREADS
     if setup.threads > 0:
-        numba.set_num_threads(min(setup.threads, numba.config.NUMBA_NUM_THREADS))
+        return max(1, min(setup.threads, pool))
+    n = sum(p.n for p in setup.phases.values())
+    return 1 if n < SERIAL_BELOW else pool
+
+
+def _run(setup: Setup, observers) -> RunStats:
     eng = Engine(setup)
     stats = RunStats(particles={k: p.n for k, p in setup.phases.items()})
     if not eng.names:
@@ -325,10 +348,12 @@ def run(setup: Setup, observers: List = (), log=None) -> RunStats:
                 stats.status = "complete"
                 break
             if (setup.stop_ke_fraction > 0 and eng.t >= setup.stop_min_time and ke_peak > 0
-                    and ke <= setup.stop_ke_fraction * ke_peak and eng.step > 0):
+                    and ke <= setup.stop_ke_fraction * ke_peak and eng.step > 0
+                    and eng.max_speed() <= setup.stop_max_speed):
                 stats.status = "stopped_at_rest"
                 stats.message = (f"flow at rest at t = {eng.t:.4g} s: kinetic energy {ke:.3g} J below "
-                                 f"{setup.stop_ke_fraction:g} of its peak {ke_peak:.3g} J")
+                                 f"{setup.stop_ke_fraction:g} of its peak {ke_peak:.3g} J and no particle "
+                                 f"faster than {setup.stop_max_speed:g} m/s")
                 if isnap == 0 or snaps[isnap - 1] < eng.t - eps_t:
                     emit("on_snapshot", eng.snapshot(ev))
                 emit("on_monitor", eng.monitor(ev, dt))

@@ -79,6 +79,7 @@ class Setup:
     monitor_interval: float
     stop_ke_fraction: float
     stop_min_time: float
+    stop_max_speed: float
     max_steps: int
     # output
     front_threshold: float
@@ -164,8 +165,12 @@ def seed_region(reg: S.Region, dx: float):
         pts, area = _rings(s.center, s.radius, dx)
     prof = np.ones(len(pts))
     if reg.profile == "paraboloid":
-        r2 = ((pts - np.asarray(s.center)) ** 2).sum(axis=1)
-        prof = np.clip(1.0 - r2 / s.radius**2, 0.0, None)
+        if s.shape == "interval":
+            c, R = np.array([0.5 * (s.x_min + s.x_max), 0.0]), 0.5 * (s.x_max - s.x_min)
+        else:
+            c, R = np.asarray(s.center), s.radius
+        r2 = ((pts - c) ** 2).sum(axis=1)
+        prof = np.clip(1.0 - r2 / R**2, 0.0, None)
     return pts, area, prof
 
 
@@ -223,12 +228,13 @@ def lower(case: S.Case) -> Setup:
     for reg in case.initial:
         pts, area, prof = seed_region(reg, dx)
         hs, hw = reg.phase_heights()
-        vel = np.zeros((len(pts), 2))
-        if reg.velocity is not None:
-            vel[:, :d] = reg.velocity
         for name, hv in (("solid", hs), ("fluid", hw)):
             if hv <= 0.0:
                 continue
+            vel = np.zeros((len(pts), 2))
+            v0 = getattr(reg, f"{name}_velocity") or reg.velocity
+            if v0 is not None:
+                vel[:, :d] = v0
             h = hv * prof
             keep = h > 0.0
             acc[name].append((pts[keep], vel[keep], c * h[keep] * area[keep], h[keep]))
@@ -273,7 +279,7 @@ def lower(case: S.Case) -> Setup:
         t_end=t.end, snapshot_times=_snapshot_times(t),
         monitor_interval=out.monitor_interval or t.end / 200.0,
         stop_ke_fraction=stop.kinetic_energy_fraction if stop else 0.0,
-        stop_min_time=stop.min_time if stop else 0.0, max_steps=t.max_steps,
+        stop_min_time=stop.min_time if stop else 0.0, stop_max_speed=stop.max_speed if stop else 0.0, max_steps=t.max_steps,
         front_threshold=out.front_threshold, deposit_speed=out.deposit_speed, runout_direction=rd,
         threads=num.threads, phases=phases,
     )

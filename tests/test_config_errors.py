@@ -266,7 +266,7 @@ def test_override_of_unknown_key_is_an_unknown_field(tmp_path):
     assert "did you mean 'cfl'?" in msg
     msg = error_of(path, ["time.stop.foo=1"])
     assert "--set time.stop.foo=1: unknown field 'foo' in time.stop" in msg
-    assert "kinetic_energy_fraction, min_time" in msg
+    assert "kinetic_energy_fraction, max_speed, min_time" in msg
 
 
 def test_override_of_drag_law(tmp_path):

@@ -20,7 +20,7 @@ def test_loaded_case_fields(tmp_path):
     assert loaded.source_text == BASE
     # canonical YAML: defaults filled, validates to the same case, hashed
     assert loaded.yaml_text == yaml.safe_dump(loaded.case.model_dump(mode="json"), sort_keys=False)
-    assert "smoothing_ratio: 1.2" in loaded.yaml_text
+    assert "smoothing_ratio: 1.0" in loaded.yaml_text
     assert loaded.case_hash == hashlib.sha256(loaded.yaml_text.encode("utf-8")).hexdigest()
     assert load_case(path).case_hash == loaded.case_hash
 

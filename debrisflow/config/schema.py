@@ -202,9 +202,16 @@ class Region(Strict):
     velocity: Optional[List[float]] = Field(
         None, description="Initial velocity of both phases, one component per dimension (m/s). Default 0."
     )
+    solid_velocity: Optional[List[float]] = Field(
+        None, description="Initial velocity of the solid only, overriding `velocity` (m/s). Default: `velocity`."
+    )
+    fluid_velocity: Optional[List[float]] = Field(
+        None, description="Initial velocity of the fluid only, overriding `velocity` (m/s). Default: `velocity`."
+    )
     profile: Literal["uniform", "paraboloid"] = Field(
         "uniform",
-        description="Height profile: uniform, or paraboloid h (1 - r^2/R^2) over a disk (V6). Default uniform.",
+        description="Height profile: uniform, or paraboloid h (1 - r^2/R^2) over a disk (r from the centre, "
+        "R the radius; V6) or an interval (r from its midpoint, R its half-length). Default uniform.",
     )
 
     @model_validator(mode="after")
@@ -252,7 +259,7 @@ Wall = Annotated[Union[PointWall, PolylineWall], Field(discriminator="type")]
 class MonaghanViscosity(Strict):
     type: Literal["monaghan"] = Field("monaghan", description="Monaghan artificial viscosity (shock capturing).")
     alpha: float = Field(0.5, ge=0.0, le=5.0, description="Linear coefficient alpha (-). Default 0.5.")
-    beta: float = Field(0.0, ge=0.0, le=10.0, description="Quadratic coefficient beta (-). Default 0.")
+    beta: float = Field(1.0, ge=0.0, le=10.0, description="Quadratic coefficient beta (-). Default 1.")
 
 
 class NoViscosity(Strict):
@@ -267,19 +274,20 @@ class Numerics(Strict):
         gt=0.0, description="Initial lattice spacing dx of the particles (m), > 0. Required."
     )
     kernel: Literal["cubic_spline", "wendland_c2"] = Field(
-        "wendland_c2", description="SPH kernel, support 2 l: cubic_spline | wendland_c2. Default wendland_c2."
+        "cubic_spline", description="SPH kernel, support 2 l: cubic_spline | wendland_c2. Default cubic_spline."
     )
     smoothing_ratio: float = Field(
-        1.2,
+        1.0,
         ge=0.8,
         le=3.0,
-        description="eta = l / dx, smoothing length over particle spacing (-), l = eta (V/h)^(1/d). Default 1.2.",
+        description="eta = l / dx, smoothing length over particle spacing (-), l = eta (V/h)^(1/d). Default 1.0.",
     )
     max_smoothing_growth: float = Field(
-        4.0,
+        100.0,
         ge=1.0,
-        le=50.0,
-        description="Cap on l as a multiple of its initial value eta dx (-), at thin fronts. Default 4.",
+        le=10000.0,
+        description="Cap on l as a multiple of its initial value (-): at a thin front l = eta (V/h)^(1/d) "
+        "grows as the particles spread; a low cap starves the front of neighbours and makes it lag. Default 100.",
     )
     grad_h: bool = Field(True, description="Apply the grad-h (variable smoothing length) correction. Default true.")
     integrator: Literal["euler", "ssprk2", "ssprk3", "rk4"] = Field(
@@ -293,7 +301,7 @@ class Numerics(Strict):
         1.0e-9, gt=0.0, description="A step below this is a collapse: the run stops with a message (s). Default 1e-9."
     )
     viscosity: Viscosity = Field(
-        default_factory=MonaghanViscosity, description="Shock capturing: monaghan (alpha, beta) | none. Default monaghan, alpha 0.5."
+        default_factory=MonaghanViscosity, description="Shock capturing: monaghan (alpha, beta) | none. Default monaghan, alpha 0.5, beta 1."
     )
     min_solid_fraction: float = Field(
         0.05,
@@ -313,7 +321,14 @@ class StopCriterion(Strict):
         1.0e-4,
         ge=0.0,
         lt=1.0,
-        description="Stop when the kinetic energy falls below this fraction of its peak (-); 0 disables. Default 1e-4.",
+        description="Stop when the kinetic energy falls below this fraction of its peak (-) and no particle "
+        "moves faster than `max_speed`; 0 disables. Default 1e-4.",
+    )
+    max_speed: float = Field(
+        0.01,
+        gt=0.0,
+        description="...and every particle is slower than this (m/s): a thin front still running carries "
+        "little energy but can add metres of runout. Default 0.01.",
     )
     min_time: float = Field(
         0.0, ge=0.0, description="Never stop before this simulated time (s). Default 0."
@@ -389,10 +404,12 @@ class Case(Strict):
                 raise ValueError(f"initial[{i}]: a 1D case takes 'interval' regions, got '{s.shape}'")
             if d == 2 and s.shape == "interval":
                 raise ValueError(f"initial[{i}]: a 2D case takes rectangle, polygon or disk regions, got 'interval'")
-            if r.velocity is not None and len(r.velocity) != d:
-                raise ValueError(f"initial[{i}].velocity needs {d} component(s), got {len(r.velocity)}")
-            if r.profile == "paraboloid" and s.shape != "disk":
-                raise ValueError(f"initial[{i}]: profile 'paraboloid' needs a disk region")
+            for key in ("velocity", "solid_velocity", "fluid_velocity"):
+                v = getattr(r, key)
+                if v is not None and len(v) != d:
+                    raise ValueError(f"initial[{i}].{key} needs {d} component(s), got {len(v)}")
+            if r.profile == "paraboloid" and s.shape not in ("disk", "interval"):
+                raise ValueError(f"initial[{i}]: profile 'paraboloid' needs a disk or an interval region")
             hs, hw = r.phase_heights()
             if hs > 0 and self.phases.solid is None:
                 raise ValueError(f"initial[{i}] has solid (h_s = {hs:g} m) but phases.solid is absent")

@@ -24,6 +24,17 @@ REPORT_MD = "report.md"
 SUCCESS = ("complete", "stopped_at_rest")
 FAILURE = ("interrupted", "failed")
 
+#: Optional per-phase snapshot datasets beyond records.SNAPSHOT_FIELDS that the
+#: engine writes in some cases (name -> (unit, meaning)). Any other extra array
+#: of a snapshot is written too, with empty units.
+EXTRA_SNAPSHOT_FIELDS = {
+    "surface_position": (
+        "m",
+        "particle position in the case frame, along the bed surface (inclined planes only; "
+        "'position' is its horizontal projection) (N x d)",
+    ),
+}
+
 #: Time-series datasets in /timeseries (name -> (unit, meaning)).
 TIMESERIES_FIELDS = {
     "time": ("s", "simulated time of the row"),

@@ -29,6 +29,7 @@ import h5py
 import numpy as np
 
 from debrisflow.io.layout import (
+    EXTRA_SNAPSHOT_FIELDS,
     FAILURE,
     FORMAT_VERSION,
     SUCCESS,
@@ -135,7 +136,9 @@ class SnapshotWriter:
         """Append ``snap`` as /snapshots/NNNNNN, flush buffered rows and the file.
 
         Every array of a phase must have the same number of rows N; the fields
-        of :data:`~debrisflow.records.SNAPSHOT_FIELDS` get their units."""
+        of :data:`~debrisflow.records.SNAPSHOT_FIELDS` and
+        :data:`~debrisflow.io.layout.EXTRA_SNAPSHOT_FIELDS` get their units;
+        other extra arrays are written after them, with empty units."""
         self._check_open()
         phases = {}
         for phase, fields in snap.phases.items():
@@ -166,7 +169,7 @@ class SnapshotWriter:
         if data.size > COMPRESS_ABOVE:
             opts = dict(chunks=True, compression="gzip", compression_opts=1, shuffle=True)
         ds = group.create_dataset(name, data=data, **opts)
-        unit, meaning = SNAPSHOT_FIELDS.get(name, ("", ""))
+        unit, meaning = SNAPSHOT_FIELDS.get(name) or EXTRA_SNAPSHOT_FIELDS.get(name, ("", ""))
         ds.attrs["units"] = unit
         ds.attrs["description"] = meaning
 

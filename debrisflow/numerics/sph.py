@@ -157,30 +157,83 @@ def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nb
 
 
 @njit(cache=True, parallel=True)
-def shepard_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr, kernel, dim, vel_out):
-    """Shepard interpolation of set b's velocity at the particles of set a (m/s)."""
+def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr, kernel, dim, vel_out):
+    """Set b's velocity at the particles of set a, linearly consistent (m/s).
+
+    A weighted least-squares linear fit v(x) = a + B (x - x_I) with weights
+    w_K = (V_K / h_K) W(r_IK, l_IK); its value a at x_I is exact for linear
+    fields, so at a front, where all neighbours lie behind, it is not dragged
+    towards the slower particles as a Shepard average would be. Clipped to the
+    neighbours' range (no new extrema); Shepard where the fit is ill-posed.
+    """
     for i in prange(nreal_a):
         xi = pos_a[i, 0]
         yi = pos_a[i, 1]
-        sw = 0.0
-        vx = 0.0
-        vy = 0.0
+        s0 = 0.0
+        s1x = 0.0
+        s1y = 0.0
+        sxx = 0.0
+        sxy = 0.0
+        syy = 0.0
+        f0x = 0.0
+        f0y = 0.0
+        gxx = 0.0  # sum w v_x dx
+        gxy = 0.0  # sum w v_x dy
+        gyx = 0.0  # sum w v_y dx
+        gyy = 0.0  # sum w v_y dy
+        vminx = 1e300
+        vmaxx = -1e300
+        vminy = 1e300
+        vmaxy = -1e300
         for m in range(offs[i], offs[i + 1]):
             k = nbr[m]
-            dx = xi - pos_b[k, 0]
-            dy = yi - pos_b[k, 1]
+            dx = pos_b[k, 0] - xi
+            dy = pos_b[k, 1] - yi
             r = math.sqrt(dx * dx + dy * dy)
-            w = kernel_w(kernel, dim, r, 0.5 * (l_a[i] + l_b[k]))
-            om = V_b[k] / h_b[k] * w
-            sw += om
-            vx += om * vel_b[k, 0]
-            vy += om * vel_b[k, 1]
-        if sw > 0.0:
-            vel_out[i, 0] = vx / sw
-            vel_out[i, 1] = vy / sw
-        else:
+            w = V_b[k] / h_b[k] * kernel_w(kernel, dim, r, 0.5 * (l_a[i] + l_b[k]))
+            if w <= 0.0:
+                continue
+            vx = vel_b[k, 0]
+            vy = vel_b[k, 1]
+            s0 += w
+            s1x += w * dx
+            s1y += w * dy
+            sxx += w * dx * dx
+            sxy += w * dx * dy
+            syy += w * dy * dy
+            f0x += w * vx
+            f0y += w * vy
+            gxx += w * vx * dx
+            gxy += w * vx * dy
+            gyx += w * vy * dx
+            gyy += w * vy * dy
+            vminx = min(vminx, vx)
+            vmaxx = max(vmaxx, vx)
+            vminy = min(vminy, vy)
+            vmaxy = max(vmaxy, vy)
+        if s0 <= 0.0:
             vel_out[i, 0] = 0.0
             vel_out[i, 1] = 0.0
+            continue
+        ax = f0x / s0
+        ay = f0y / s0
+        if dim == 1:
+            den = s0 - s1x * s1x / sxx if sxx > 0.0 else 0.0
+            if den > 1e-3 * s0:
+                ax = (f0x - s1x * gxx / sxx) / den
+                ay = (f0y - s1x * gyx / sxx) / den
+        else:
+            det = sxx * syy - sxy * sxy
+            if det > 1e-9 * (sxx + syy) ** 2 and det > 0.0:
+                # q = S2^-1 S1
+                qx = (syy * s1x - sxy * s1y) / det
+                qy = (-sxy * s1x + sxx * s1y) / det
+                den = s0 - (s1x * qx + s1y * qy)
+                if den > 1e-3 * s0:
+                    ax = (f0x - (gxx * qx + gxy * qy)) / den
+                    ay = (f0y - (gyx * qx + gyy * qy)) / den
+        vel_out[i, 0] = min(max(ax, vminx), vmaxx)
+        vel_out[i, 1] = min(max(ay, vminy), vmaxy)
 
 
 @njit(cache=True, parallel=True)

@@ -1,0 +1,42 @@
+"""Run a case given as a Python mapping and keep its snapshots in memory
+(for tests and benchmarks; the command line goes through ``api.run_case``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List
+
+from ..config.schema import Case
+from ..engine import run
+from ..records import MonitorRow, RunStats, Snapshot
+from ..setup import lower
+
+
+@dataclass
+class MemoryRun:
+    stats: RunStats
+    snapshots: List[Snapshot] = field(default_factory=list)
+    monitor: List[MonitorRow] = field(default_factory=list)
+
+    @property
+    def last(self) -> Snapshot:
+        return self.snapshots[-1]
+
+
+class _Keep:
+    def __init__(self, out: MemoryRun):
+        self.out = out
+
+    def on_snapshot(self, snap):
+        self.out.snapshots.append(snap)
+
+    def on_monitor(self, row):
+        self.out.monitor.append(row)
+
+
+def run_dict(case: dict) -> MemoryRun:
+    """Validate ``case`` (the YAML structure as a dict), run it, return everything."""
+    setup = lower(Case.model_validate(case))
+    out = MemoryRun(stats=RunStats())
+    out.stats = run(setup, [_Keep(out)])
+    return out
