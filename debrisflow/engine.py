@@ -63,7 +63,7 @@ class PhaseEval:
     acc: np.ndarray
     n: int
     parent: np.ndarray
-    normal: np.ndarray
+    vmap: np.ndarray  # ghost velocity maps (K x 2 x 2)
     own: tuple  # (offs, nbr): neighbours in this phase's rows
     cross: Optional[tuple] = None  # (offs, nbr): neighbours in the other phase's rows
 
@@ -104,10 +104,10 @@ class Engine:
             for k in self.names:
                 if self.has_walls:
                     reach = SUPPORT * margin * float(self.l[k].max())
-                    gp, gn, par = make_ghosts(pos[k], s.walls_1d, s.walls_2d, reach)
+                    gp, gn, par = make_ghosts(pos[k], s.walls_1d, s.walls_2d, s.wall_corners, reach)
                     allpos[k] = (np.vstack([pos[k], gp]), gn, par)
                 else:
-                    allpos[k] = (pos[k], np.empty((0, 2)), np.empty(0, dtype=np.int64))
+                    allpos[k] = (pos[k], np.empty((0, 2, 2)), np.empty(0, dtype=np.int64))
                 # search radius: the support with a margin, within the cap
                 rad = SUPPORT * np.minimum(self.l[k] * margin, self.l_cap[k])
                 rads[k] = self._ext(rad, allpos[k][2])
@@ -226,7 +226,7 @@ class Engine:
                 o = "fluid" if k == "solid" else "solid"
                 b = ev1[o]
                 offs, nbr = e.cross[0], e.cross[1]
-                vs_all = np.vstack([vel_star[o], mirror_velocity(vel_star[o], b.normal, b.parent)]) if b.parent.size else vel_star[o]
+                vs_all = np.vstack([vel_star[o], mirror_velocity(vel_star[o], b.vmap, b.parent)]) if b.parent.size else vel_star[o]
                 sph.interp_velocity(e.pos, self._ext(e.l, e.parent), e.n, b.pos, b.V, self._ext(b.h, b.parent),
                                      self._ext(b.l, b.parent), vs_all, offs, nbr, s.kernel, s.dim, v_oth_s)
             res = np.empty_like(vel_star[k])

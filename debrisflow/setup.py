@@ -73,6 +73,7 @@ class Setup:
     # geometry
     walls_1d: np.ndarray  # (K,) x positions
     walls_2d: np.ndarray  # (K, 4) segments x0 y0 x1 y1
+    wall_corners: np.ndarray  # (C, 2) indices of consecutive segments of a polyline
     # time
     t_end: float
     snapshot_times: np.ndarray
@@ -223,7 +224,8 @@ def lower(case: S.Case) -> Setup:
         w_law, n_man = Fr.BASAL_MANNING, fluid.basal.coefficient
 
     # particles
-    c = lattice_volume_factor(num.kernel, d, num.smoothing_ratio) if num.calibrate_volumes else 1.0
+    eta = num.eta(d)
+    c = lattice_volume_factor(num.kernel, d, eta) if num.calibrate_volumes else 1.0
     acc = {"solid": [], "fluid": []}
     for reg in case.initial:
         pts, area, prof = seed_region(reg, dx)
@@ -249,13 +251,18 @@ def lower(case: S.Case) -> Setup:
         phases[name] = PhaseSetup(name, spec.density, np.ascontiguousarray(pos), np.ascontiguousarray(vel), V, h0)
 
     walls_1d = np.array([w.x for w in case.walls if isinstance(w, S.PointWall)], dtype=float)
-    segs = []
+    segs, corners = [], []
     for w in case.walls:
         if isinstance(w, S.PolylineWall):
             pts = list(w.points) + ([w.points[0]] if w.closed else [])
+            first = len(segs)
             for p, q in zip(pts[:-1], pts[1:]):
                 segs.append([p[0], p[1], q[0], q[1]])
+            corners += [[j, j + 1] for j in range(first, len(segs) - 1)]
+            if w.closed and len(segs) - first > 1:
+                corners.append([len(segs) - 1, first])
     walls_2d = np.array(segs, dtype=float).reshape(-1, 4)
+    wall_corners = np.array(corners, dtype=np.int64).reshape(-1, 2)
 
     visc = num.viscosity
     alpha, beta = (visc.alpha, visc.beta) if isinstance(visc, S.MonaghanViscosity) else (0.0, 0.0)
@@ -270,12 +277,12 @@ def lower(case: S.Case) -> Setup:
     nrm = np.linalg.norm(rd)
     rd = rd / nrm if nrm > 0 else np.array([1.0, 0.0])
     return Setup(
-        dim=d, g=g, kernel=KERNEL_IDS[num.kernel], eta=num.smoothing_ratio, growth=num.max_smoothing_growth,
+        dim=d, g=g, kernel=KERNEL_IDS[num.kernel], eta=eta, growth=num.max_smoothing_growth,
         grad_h=num.grad_h, integrator=num.integrator, cfl=num.cfl, dt_max=num.dt_max, dt_min=num.dt_min,
         alpha=alpha, beta=beta, min_solid_fraction=num.min_solid_fraction, dx=dx,
         g_n=g_n, g_t=g_t, slope_angle=th, slope_dir=sdir,
         drag_law=drag_law, drag_p=drag_p, solid_law=s_law, tan_phi=tan_phi, xi=xi, stress_mode=stress,
-        fluid_law=w_law, n_manning=n_man, walls_1d=walls_1d, walls_2d=walls_2d,
+        fluid_law=w_law, n_manning=n_man, walls_1d=walls_1d, walls_2d=walls_2d, wall_corners=wall_corners,
         t_end=t.end, snapshot_times=_snapshot_times(t),
         monitor_interval=out.monitor_interval or t.end / 200.0,
         stop_ke_fraction=stop.kinetic_energy_fraction if stop else 0.0,

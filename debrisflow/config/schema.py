@@ -269,6 +269,16 @@ class NoViscosity(Strict):
 Viscosity = Annotated[Union[MonaghanViscosity, NoViscosity], Field(discriminator="type")]
 
 
+#: smoothing ratio eta by (kernel, dimension): in 2D fewer neighbours than these
+#: let a lake at rest in a box drift into a growing (pairing) mode within 10 s.
+DEFAULT_SMOOTHING_RATIO = {
+    ("cubic_spline", 1): 1.0,
+    ("cubic_spline", 2): 1.2,
+    ("wendland_c2", 1): 1.3,
+    ("wendland_c2", 2): 1.5,
+}
+
+
 class Numerics(Strict):
     particle_spacing: float = Field(
         gt=0.0, description="Initial lattice spacing dx of the particles (m), > 0. Required."
@@ -276,11 +286,13 @@ class Numerics(Strict):
     kernel: Literal["cubic_spline", "wendland_c2"] = Field(
         "cubic_spline", description="SPH kernel, support 2 l: cubic_spline | wendland_c2. Default cubic_spline."
     )
-    smoothing_ratio: float = Field(
-        1.0,
+    smoothing_ratio: Optional[float] = Field(
+        None,
         ge=0.8,
         le=3.0,
-        description="eta = l / dx, smoothing length over particle spacing (-), l = eta (V/h)^(1/d). Default 1.0.",
+        description="eta = l / dx, smoothing length over particle spacing (-), l = eta (V/h)^(1/d). "
+        "Default by kernel and dimension (the smallest stable, most accurate; see DEFAULT_SMOOTHING_RATIO): "
+        "cubic_spline 1.0 in 1D, 1.2 in 2D; wendland_c2 1.3 in 1D, 1.5 in 2D.",
     )
     max_smoothing_growth: float = Field(
         100.0,
@@ -312,7 +324,15 @@ class Numerics(Strict):
     calibrate_volumes: bool = Field(
         True, description="Scale initial volumes so the summed height equals the intended one on the lattice. Default true."
     )
-    threads: int = Field(0, ge=0, description="Numba threads; 0 = all cores. Default 0.")
+    threads: int = Field(
+        0, ge=0, description="Numba threads; 0 = automatic (one below 4,000 particles, else all cores). Default 0."
+    )
+
+    def eta(self, dimension: int) -> float:
+        """The smoothing ratio in force: the given one or the default of DEFAULT_SMOOTHING_RATIO."""
+        if self.smoothing_ratio is not None:
+            return self.smoothing_ratio
+        return DEFAULT_SMOOTHING_RATIO[(self.kernel, dimension)]
 
 
 # ------------------------------------------------------------------------ time
@@ -425,6 +445,9 @@ class Case(Strict):
                 raise ValueError(f"bed.direction_deg must be 0 or 180 in 1D, got {self.bed.direction_deg}")
         if self.output.runout_direction is not None and len(self.output.runout_direction) != d:
             raise ValueError(f"output.runout_direction needs {d} component(s)")
+        if self.numerics.smoothing_ratio is None:
+            # resolve the kernel/dimension default so the canonical case records what runs
+            self.numerics.smoothing_ratio = self.numerics.eta(d)
         if not isinstance(self.drag, NoDrag) and (self.phases.solid is None or self.phases.fluid is None):
             raise ValueError(f"drag law '{self.drag.law}' needs both phases; use law: none for a single phase")
         return self

@@ -36,7 +36,18 @@ class _Keep:
 
 def run_dict(case: dict) -> MemoryRun:
     """Validate ``case`` (the YAML structure as a dict), run it, return everything."""
-    setup = lower(Case.model_validate(case))
+    return run_case(Case.model_validate(case))
+
+
+def run_case(case: Case) -> MemoryRun:
+    """Run a validated case (e.g. ``load_case(path, overrides).case``) in memory."""
     out = MemoryRun(stats=RunStats())
-    out.stats = run(setup, [_Keep(out)])
+    out.stats = run(lower(case), [_Keep(out)])
     return out
+
+
+def run_file(path, overrides=()) -> MemoryRun:
+    """Load a case file with ``--set``-style overrides and run it in memory."""
+    from ..config.loader import load_case
+
+    return run_case(load_case(path, list(overrides)).case)
