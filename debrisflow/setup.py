@@ -178,7 +178,7 @@ def seed_region(reg: S.Region, dx: float):
 # ------------------------------------------------------------------ lowering
 def _snapshot_times(t: S.Time) -> np.ndarray:
     if t.snapshot_times is not None:
-        ts = sorted(set([0.0] + [float(x) for x in t.snapshot_times] + [t.end]))
+        ts = sorted(set([0.0] + [float(x) for x in t.snapshot_times if x <= t.end] + [t.end]))
     else:
         dt = t.snapshot_interval or t.end / 10.0
         n = int(math.floor(t.end / dt + 1e-9))

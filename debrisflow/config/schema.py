@@ -361,7 +361,10 @@ class Time(Strict):
         None, gt=0.0, description="Write a snapshot every this many seconds (s). Default: end / 10."
     )
     snapshot_times: Optional[List[float]] = Field(
-        None, description="Explicit snapshot times (s), each in [0, end]; overrides snapshot_interval."
+        None,
+        description="Explicit snapshot times (s), each >= 0; overrides snapshot_interval. Times after `end` "
+        "are not reached and are skipped (so `--set time.end=...` can shorten any case); t = 0 and the end "
+        "are always written.",
     )
     stop: Optional[StopCriterion] = Field(
         None, description="Stop criterion for a flow at rest. Default: none (run to `end`)."
@@ -371,9 +374,9 @@ class Time(Strict):
     @model_validator(mode="after")
     def _times(self):
         if self.snapshot_times is not None:
-            bad = [t for t in self.snapshot_times if t < 0 or t > self.end]
+            bad = [t for t in self.snapshot_times if t < 0]
             if bad:
-                raise ValueError(f"snapshot_times {bad} outside [0, end={self.end}]")
+                raise ValueError(f"snapshot_times {bad} are negative; times are >= 0 s")
         return self
 
 

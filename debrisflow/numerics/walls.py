@@ -6,7 +6,8 @@ component reversed. Ghosts take part in the height sums (so heights need no
 boundary normalisation) and in the pressure forces (so the wall pushes back
 with the hydrostatic force of the mirrored column). A particle that crosses a
 wall during a step is put back at its mirror image with its normal velocity
-zeroed (``enforce``), and counted.
+zeroed (``enforce``), and counted; the path is reflected across every wall it
+meets in turn (corners), so a particle never ends a step outside.
 
 1D walls are points x_w; 2D walls are segments (x0, y0, x1, y1), mirrored
 across the segment's line for particles whose foot lies on the segment
@@ -138,40 +139,138 @@ def mirror_velocity(vel, maps, parent):
     return np.einsum("kij,kj->ki", maps, vel[parent])
 
 
+MAX_BOUNCES = 16  # reflections of one particle's path in one step before it is simply put back
+FOOT_TOL = 1e-9  # relative tolerance of the foot test (fraction of the segment length)
+PUSH_IN = 1e-12  # relative distance (of the wall's size) by which a particle landing on a wall is kept inside
+
+
 @njit(cache=True)
 def _enforce_1d(pos, vel, pos_old, walls):
+    """Reflect the path x_old -> x across every wall point it crosses, nearest first.
+
+    A path ending exactly on a wall counts as crossing and is kept a hair on its
+    own side, so that no particle starts a step on a wall (where its side would
+    be unknown). After MAX_BOUNCES reflections the particle is put back at x_old."""
     hits = 0
     for i in range(pos.shape[0]):
-        for w in range(walls.shape[0]):
-            xw = walls[w]
-            if (pos_old[i, 0] - xw) * (pos[i, 0] - xw) < 0.0:
-                pos[i, 0] = 2.0 * xw - pos[i, 0]
-                vel[i, 0] = 0.0
-                hits += 1
+        sx = pos_old[i, 0]
+        ex = pos[i, 0]
+        last = -1
+        done = False
+        for _b in range(MAX_BOUNCES):
+            best = -1
+            bestf = 2.0
+            for w in range(walls.shape[0]):
+                if w == last:
+                    continue
+                d0 = sx - walls[w]
+                d1 = ex - walls[w]
+                if d0 != 0.0 and d0 * d1 <= 0.0:
+                    f = d0 / (d0 - d1)
+                    if f < bestf:
+                        bestf = f
+                        best = w
+            if best < 0:
+                done = True
+                break
+            xw = walls[best]
+            side = 1.0 if sx > xw else -1.0
+            ex = 2.0 * xw - ex
+            if (ex - xw) * side <= 0.0:
+                ex = xw + side * PUSH_IN * max(1.0, abs(xw))
+            vel[i, 0] = 0.0
+            hits += 1
+            sx = xw
+            last = best
+        if not done:
+            ex = pos_old[i, 0]
+            vel[i, 0] = 0.0
+        pos[i, 0] = ex
     return hits
 
 
 @njit(cache=True)
+def _first_crossing(segs, sx, sy, ex, ey, skip):
+    """(segment, f) of the earliest crossing of the path (sx, sy) -> (ex, ey),
+    f in [0, 1] along it, or (-1, 2) if none; segment ``skip`` is ignored.
+
+    A crossing is a change of side (or an end exactly on the line) whose point
+    lies on the segment, up to FOOT_TOL of its length beyond either end."""
+    best = -1
+    bestf = 2.0
+    for s in range(segs.shape[0]):
+        if s == skip:
+            continue
+        ax, ay, tx, ty, L = _seg_frame(segs[s])
+        nx, ny = -ty, tx
+        d0 = (sx - ax) * nx + (sy - ay) * ny
+        d1 = (ex - ax) * nx + (ey - ay) * ny
+        if d0 != 0.0 and d0 * d1 <= 0.0:
+            f = d0 / (d0 - d1)
+            if f < bestf:
+                cx = sx + f * (ex - sx)
+                cy = sy + f * (ey - sy)
+                t = (cx - ax) * tx + (cy - ay) * ty
+                if -FOOT_TOL * L <= t <= L * (1.0 + FOOT_TOL):
+                    bestf = f
+                    best = s
+    return best, bestf
+
+
+@njit(cache=True)
 def _enforce_2d(pos, vel, pos_old, segs):
+    """Reflect the path x_old -> x across the segments it crosses, in the order it
+    meets them (a ray bouncing off mirrors), zeroing the normal velocity at each.
+
+    The earliest crossing along the path is taken first and the rest of the
+    path, reflected, is tested again (the segment just hit excluded), so a
+    particle that leaves a corner through the quadrant outside both walls
+    (where the later line crossing lies beyond its segment's end) is reflected
+    across both. A path ending exactly on a wall is kept a hair on its own
+    side. Finally the chord x_old -> x must cross no segment; if it does (a
+    path through a vertex lost to rounding, or more than MAX_BOUNCES
+    reflections) the particle is put back at x_old with zero velocity. So a
+    particle that starts a step inside never ends it outside."""
     hits = 0
     for i in range(pos.shape[0]):
-        for s in range(segs.shape[0]):
-            ax, ay, tx, ty, L = _seg_frame(segs[s])
+        sx = pos_old[i, 0]
+        sy = pos_old[i, 1]
+        ex = pos[i, 0]
+        ey = pos[i, 1]
+        last = -1
+        for _b in range(MAX_BOUNCES):
+            best, f = _first_crossing(segs, sx, sy, ex, ey, last)
+            if best < 0:
+                break
+            ax, ay, tx, ty, L = _seg_frame(segs[best])
             nx, ny = -ty, tx
-            d0 = (pos_old[i, 0] - ax) * nx + (pos_old[i, 1] - ay) * ny
-            d1 = (pos[i, 0] - ax) * nx + (pos[i, 1] - ay) * ny
-            if d0 * d1 < 0.0:
-                f = d0 / (d0 - d1)
-                cx = pos_old[i, 0] + f * (pos[i, 0] - pos_old[i, 0])
-                cy = pos_old[i, 1] + f * (pos[i, 1] - pos_old[i, 1])
-                t = (cx - ax) * tx + (cy - ay) * ty
-                if 0.0 <= t <= L:
-                    pos[i, 0] -= 2.0 * d1 * nx
-                    pos[i, 1] -= 2.0 * d1 * ny
-                    vn = vel[i, 0] * nx + vel[i, 1] * ny
-                    vel[i, 0] -= vn * nx
-                    vel[i, 1] -= vn * ny
-                    hits += 1
+            d0 = (sx - ax) * nx + (sy - ay) * ny
+            d1 = (ex - ax) * nx + (ey - ay) * ny
+            side = 1.0 if d0 > 0.0 else -1.0
+            cx = sx + f * (ex - sx)
+            cy = sy + f * (ey - sy)
+            ex -= 2.0 * d1 * nx
+            ey -= 2.0 * d1 * ny
+            dn = (ex - ax) * nx + (ey - ay) * ny
+            if dn * side <= 0.0:
+                eps = PUSH_IN * max(L, abs(ax), abs(ay))
+                ex += (side * eps - dn) * nx
+                ey += (side * eps - dn) * ny
+            vn = vel[i, 0] * nx + vel[i, 1] * ny
+            vel[i, 0] -= vn * nx
+            vel[i, 1] -= vn * ny
+            hits += 1
+            sx = cx
+            sy = cy
+            last = best
+        if last >= 0:
+            if _first_crossing(segs, pos_old[i, 0], pos_old[i, 1], ex, ey, -1)[0] >= 0:
+                ex = pos_old[i, 0]
+                ey = pos_old[i, 1]
+                vel[i, 0] = 0.0
+                vel[i, 1] = 0.0
+            pos[i, 0] = ex
+            pos[i, 1] = ey
     return hits
 
 
