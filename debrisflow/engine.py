@@ -130,20 +130,15 @@ class Engine:
             if bad == 0:
                 break
             margin *= 1.5
-        self._rads = rads
         # other-phase interpolation (needs both phases' l and h)
-        grad = {}
-        for k in self.names:
-            e = ev[k]
-            grad[k] = np.zeros((e.n, 2))
+        grad = {k: np.zeros((ev[k].n, 2)) for k in self.names}
         if self.two:
             for k, o in (("solid", "fluid"), ("fluid", "solid")):
                 a, b = ev[k], ev[o]
                 offs, nbr = neighbour_list(a.pos, rads[k], a.n, b.pos, grids[o])
                 a.cross = (offs, nbr)
                 la, hb, lb = self._ext(a.l, a.parent), self._ext(b.h, b.parent), self._ext(b.l, b.parent)
-                sph.cross_interpolate(a.pos, la, a.n, b.pos, b.V, hb, lb, b.vel, offs, nbr, s.kernel, s.dim,
-                                      a.h_oth, a.v_oth, grad[k])
+                sph.cross_interpolate(a.pos, la, a.n, b.pos, b.V, lb, offs, nbr, s.kernel, s.dim, a.h_oth, grad[k])
                 sph.interp_velocity(a.pos, la, a.n, b.pos, b.V, hb, lb, b.vel, offs, nbr, s.kernel, s.dim, a.v_oth)
         # pressures and accelerations
         for k in self.names:

@@ -41,71 +41,61 @@ FLAG_OK = 0
 FLAG_SUPPORT = 1  # a smoothing length outgrew the neighbour cell
 
 
+@njit(cache=True, inline="always")
+def _own_sums(i, li, pos, V, offs, nbr, kernel, dim):
+    """(sum_J V_J W(r_IJ, l_I), sum_J V_J dW/dl(r_IJ, l_I)) for particle i at l_I = li."""
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    hs = 0.0
+    dsum = 0.0
+    for m in range(offs[i], offs[i + 1]):
+        j = nbr[m]
+        dx = xi - pos[j, 0]
+        dy = yi - pos[j, 1]
+        w, F, dwdl = kernel_all(kernel, dim, math.sqrt(dx * dx + dy * dy), li)
+        hs += V[j] * w
+        dsum += V[j] * dwdl
+    return hs, dsum
+
+
 @njit(cache=True, parallel=True)
 def summation_heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, grad_h,
                       h_out, om_out):
     """Newton solve of h_I = sum_J V_J W(r_IJ, l_I) with l_I = eta (V_I/h_I)^(1/d).
 
-    Updates l (in place, rows < nreal), writes h_out and om_out (grad-h factor).
+    Updates l (in place, rows < nreal), writes h_out and om_out (grad-h factor);
+    h and l are returned consistent (the sums are those at the returned l).
     ``l_cap`` is the largest l allowed (thin fronts), ``l_list`` the largest the
     neighbour list covers. Returns the number of particles that needed more
     than ``l_list`` (the caller rebuilds the lists with a larger margin).
     """
     bad = np.zeros(nreal, dtype=np.int64)
     for i in prange(nreal):
-        xi = pos[i, 0]
-        yi = pos[i, 1]
         li = l[i]
         target = V[i] * eta**dim
-        capped = False
+        cap = min(l_cap[i], l_list[i])
+        converged = False
         hs = 0.0
         dsum = 0.0
         for it in range(maxit):
-            hs = 0.0
-            dsum = 0.0
-            for m in range(offs[i], offs[i + 1]):
-                j = nbr[m]
-                dx = xi - pos[j, 0]
-                dy = yi - pos[j, 1]
-                r = math.sqrt(dx * dx + dy * dy)
-                w, F, dwdl = kernel_all(kernel, dim, r, li)
-                hs += V[j] * w
-                dsum += V[j] * dwdl
+            hs, dsum = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
             f = hs - target / li**dim
             fp = dsum + dim * target / li ** (dim + 1)
-            if fp > 0.0:
-                lnew = li - f / fp
-            else:
-                lnew = eta * (V[i] / hs) ** (1.0 / dim)
+            lnew = li - f / fp if fp > 0.0 else eta * (V[i] / hs) ** (1.0 / dim)
             if lnew < 0.5 * li or lnew > 2.0 * li:
                 lnew = eta * (V[i] / hs) ** (1.0 / dim)
-            cap = min(l_cap[i], l_list[i])
-            capped = False
-            if lnew >= cap:
-                lnew = cap
-                capped = True
-            conv = abs(lnew - li) <= tol * li
-            li = lnew
-            if conv:
+            lnew = min(lnew, cap)
+            if abs(lnew - li) <= tol * li:
+                converged = True
                 break
-        # final sums at the converged l
-        hs = 0.0
-        dsum = 0.0
-        for m in range(offs[i], offs[i + 1]):
-            j = nbr[m]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            r = math.sqrt(dx * dx + dy * dy)
-            w, F, dwdl = kernel_all(kernel, dim, r, li)
-            hs += V[j] * w
-            dsum += V[j] * dwdl
+            li = lnew
+        if not converged:
+            hs, dsum = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
         l[i] = li
         h_out[i] = hs
         om = 1.0
-        if grad_h and not capped:
-            om = 1.0 + li / (dim * hs) * dsum
-            if om < 0.2:
-                om = 0.2
+        if grad_h and li < cap:
+            om = max(1.0 + li / (dim * hs) * dsum, 0.2)
         om_out[i] = om
         if li >= l_list[i] and l_cap[i] > l_list[i]:
             bad[i] = 1
@@ -113,45 +103,29 @@ def summation_heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, e
 
 
 @njit(cache=True, parallel=True)
-def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr, kernel, dim,
-                      h_out, vel_out, grad_out):
-    """Other-phase fields at the particles of phase a, from set b.
+def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, l_b, offs, nbr, kernel, dim, h_out, grad_out):
+    """The other phase's height and its gradient at the particles of phase a:
 
-    h_b(x_I)      = sum_K V_K W(r_IK, l_IK)                   (m)
-    v_b(x_I)      = sum_K w_K v_K W / sum_K w_K W, w_K = V_K/h_K  (Shepard, m/s)
-    grad h_b(x_I) = sum_K V_K gradW(r_IK, l_IK)               (-)
-    with the symmetric l_IK = (l_I + l_K) / 2.
+    h_b(x_I)      = sum_K V_K W(r_IK, l_IK)          (m)
+    grad h_b(x_I) = sum_K V_K gradW(r_IK, l_IK)      (-)
+    with the symmetric l_IK = (l_I + l_K) / 2, so that the cross forces of
+    the momentum equations cancel pair by pair.
     """
     for i in prange(nreal_a):
         xi = pos_a[i, 0]
         yi = pos_a[i, 1]
         hs = 0.0
-        sw = 0.0
-        vx = 0.0
-        vy = 0.0
         gx = 0.0
         gy = 0.0
         for m in range(offs[i], offs[i + 1]):
             k = nbr[m]
             dx = xi - pos_b[k, 0]
             dy = yi - pos_b[k, 1]
-            r = math.sqrt(dx * dx + dy * dy)
-            lik = 0.5 * (l_a[i] + l_b[k])
-            w, F, dwdl = kernel_all(kernel, dim, r, lik)
+            w, F, dwdl = kernel_all(kernel, dim, math.sqrt(dx * dx + dy * dy), 0.5 * (l_a[i] + l_b[k]))
             hs += V_b[k] * w
-            om = V_b[k] / h_b[k] * w
-            sw += om
-            vx += om * vel_b[k, 0]
-            vy += om * vel_b[k, 1]
             gx += V_b[k] * F * dx
             gy += V_b[k] * F * dy
         h_out[i] = hs
-        if sw > 0.0:
-            vel_out[i, 0] = vx / sw
-            vel_out[i, 1] = vy / sw
-        else:
-            vel_out[i, 0] = 0.0
-            vel_out[i, 1] = 0.0
         grad_out[i, 0] = gx
         grad_out[i, 1] = gy
 

@@ -11,7 +11,11 @@ meets in turn (corners), so a particle never ends a step outside.
 
 1D walls are points x_w; 2D walls are segments (x0, y0, x1, y1), mirrored
 across the segment's line for particles whose foot lies on the segment
-(extended by ``reach``). With no walls nothing here runs.
+(half-open, so a straight wall split into collinear segments mirrors each
+particle once), with double mirrors at right-angled (or sharper) corners of a
+polyline (``corners``). Known limits: a wall is two-sided and not a line of sight, so a thin
+wall with flow on both sides couples the two sides through it; non-right
+corners are approximate. With no walls nothing here runs.
 """
 
 import math
@@ -56,13 +60,79 @@ def _seg_frame(seg):
 
 @njit(cache=True, inline="always")
 def _near(seg, x, y, reach):
-    """(near, signed normal distance, nx, ny) of a point and a segment's line."""
+    """(near, signed normal distance, nx, ny) of a point and a segment.
+
+    Near: within ``reach`` of the segment's line with the foot on the segment,
+    half-open (0 <= t < L), so that at a vertex joining two collinear (or
+    nearly collinear) segments a particle gets one mirror image, not two."""
     ax, ay, tx, ty, L = _seg_frame(seg)
     nx, ny = -ty, tx
     rx, ry = x - ax, y - ay
     t = rx * tx + ry * ty
     dn = rx * nx + ry * ny
-    return abs(dn) < reach and t > -reach and t < L + reach, dn, nx, ny
+    return abs(dn) < reach and t >= 0.0 and t < L, dn, nx, ny
+
+
+@njit(cache=True, inline="always")
+def _joint(sa, sb):
+    """Shared vertex (vx, vy) of two segments (their closest pair of ends) and
+    the unit directions (ux, uy), (wx, wy) from it along a and along b."""
+    best = 1e300
+    ia = 0
+    ib = 0
+    for p in range(2):
+        for q in range(2):
+            d = (sa[2 * p] - sb[2 * q]) ** 2 + (sa[2 * p + 1] - sb[2 * q + 1]) ** 2
+            if d < best:
+                best = d
+                ia = p
+                ib = q
+    vx, vy = sa[2 * ia], sa[2 * ia + 1]
+    ux, uy = sa[2 - 2 * ia] - vx, sa[3 - 2 * ia] - vy
+    wx, wy = sb[2 - 2 * ib] - vx, sb[3 - 2 * ib] - vy
+    lu = math.sqrt(ux * ux + uy * uy)
+    lw = math.sqrt(wx * wx + wy * wy)
+    return vx, vy, ux / lu, uy / lu, wx / lw, wy / lw
+
+
+RIGHT_ANGLE_TOL = 1e-9  # cos of the largest corner angle that gets a double mirror (90 deg, with round-off)
+
+
+@njit(cache=True, inline="always")
+def _corner_image(sa, sb, x, y, reach):
+    """Double mirror of (x, y), across segment a's line and then b's: (ok, gx,
+    gy, m00, m01, m10, m11) with m the velocity map (reflection b times a).
+
+    ok only if the point is near both segments and lies strictly inside the
+    wedge they form, and that wedge is at most a right angle: then the image
+    (a rotation by twice the angle) falls outside the flow and overlaps
+    neither single mirror, exact at 90 deg. Obtuse and collinear joints get
+    none (there the image would fall back into the flow, for collinear
+    segments onto the particle itself)."""
+    na, da, ax_, ay_ = _near(sa, x, y, reach)
+    nb, db, bx_, by_ = _near(sb, x, y, reach)
+    if not (na and nb):
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    vx, vy, ux, uy, wx, wy = _joint(sa, sb)
+    if ux * wx + uy * wy < -RIGHT_ANGLE_TOL:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    px, py = x - vx, y - vy
+    cuw = ux * wy - uy * wx
+    if not ((ux * py - uy * px) * cuw > 0.0 and (wx * py - wy * px) * cuw < 0.0):
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    x1 = x - 2.0 * da * ax_
+    y1 = y - 2.0 * da * ay_
+    d2 = _near(sb, x1, y1, 1e300)[1]
+    gx = x1 - 2.0 * d2 * bx_
+    gy = y1 - 2.0 * d2 * by_
+    m00 = 1.0 - 2.0 * ax_ * ax_
+    m01 = -2.0 * ax_ * ay_
+    m11 = 1.0 - 2.0 * ay_ * ay_
+    r00 = 1.0 - 2.0 * bx_ * bx_
+    r01 = -2.0 * bx_ * by_
+    r11 = 1.0 - 2.0 * by_ * by_
+    return (True, gx, gy, r00 * m00 + r01 * m01, r00 * m01 + r01 * m11,
+            r01 * m00 + r11 * m01, r01 * m01 + r11 * m11)
 
 
 @njit(cache=True)
@@ -77,8 +147,7 @@ def _ghosts_2d(pos, n, segs, corners, reach):
                 cnt += 1
     for c in range(corners.shape[0]):
         for i in range(n):
-            if _near(segs[corners[c, 0]], pos[i, 0], pos[i, 1], reach)[0] and \
-                    _near(segs[corners[c, 1]], pos[i, 0], pos[i, 1], reach)[0]:
+            if _corner_image(segs[corners[c, 0]], segs[corners[c, 1]], pos[i, 0], pos[i, 1], reach)[0]:
                 cnt += 1
     gp = np.empty((cnt, 2))
     gm = np.empty((cnt, 2, 2))
@@ -100,25 +169,14 @@ def _ghosts_2d(pos, n, segs, corners, reach):
         sa = segs[corners[c, 0]]
         sb = segs[corners[c, 1]]
         for i in range(n):
-            na, da, ax_, ay_ = _near(sa, pos[i, 0], pos[i, 1], reach)
-            nb, db, bx_, by_ = _near(sb, pos[i, 0], pos[i, 1], reach)
-            if na and nb:
-                # reflect across a, then the image across b
-                x1 = pos[i, 0] - 2.0 * da * ax_
-                y1 = pos[i, 1] - 2.0 * da * ay_
-                ok, d2, bx2, by2 = _near(sb, x1, y1, 1e300)
-                gp[k, 0] = x1 - 2.0 * d2 * bx2
-                gp[k, 1] = y1 - 2.0 * d2 * by2
-                m00 = 1.0 - 2.0 * ax_ * ax_
-                m01 = -2.0 * ax_ * ay_
-                m11 = 1.0 - 2.0 * ay_ * ay_
-                r00 = 1.0 - 2.0 * bx_ * bx_
-                r01 = -2.0 * bx_ * by_
-                r11 = 1.0 - 2.0 * by_ * by_
-                gm[k, 0, 0] = r00 * m00 + r01 * m01
-                gm[k, 0, 1] = r00 * m01 + r01 * m11
-                gm[k, 1, 0] = r01 * m00 + r11 * m01
-                gm[k, 1, 1] = r01 * m01 + r11 * m11
+            ok, gx, gy, m00, m01, m10, m11 = _corner_image(sa, sb, pos[i, 0], pos[i, 1], reach)
+            if ok:
+                gp[k, 0] = gx
+                gp[k, 1] = gy
+                gm[k, 0, 0] = m00
+                gm[k, 0, 1] = m01
+                gm[k, 1, 0] = m10
+                gm[k, 1, 1] = m11
                 parent[k] = i
                 k += 1
     return gp, gm, parent
