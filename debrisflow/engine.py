@@ -34,6 +34,7 @@ from .numerics.integrators import tableau
 from .numerics.kernels import SUPPORT
 from .numerics.local_step import local_update
 from .numerics.neighbours import build_grid, grid_frame, neighbour_list
+from .numerics.splitting import split
 from .numerics.walls import enforce, make_ghosts, mirror_velocity
 from .records import MonitorRow, RunStats, Snapshot
 from .setup import Setup
@@ -81,7 +82,9 @@ class Engine:
         d = setup.dim
         # initial smoothing length from the lattice: l = eta (V/h)^(1/d)
         self.l = {k: setup.eta * (p.V / p.h0) ** (1.0 / d) for k, p in setup.phases.items()}
+        self.l0 = {k: v.copy() for k, v in self.l.items()}  # resolution of each particle at its creation
         self.l_cap = {k: setup.growth * v for k, v in self.l.items()}
+        self.n_initial = {k: p.n for k, p in setup.phases.items()}
         self.t = 0.0
         self.step = 0
         self.wall_hits = 0
@@ -231,6 +234,34 @@ class Engine:
             out[k] = res
         return out
 
+    def split_stretched(self, ev) -> Dict[str, int]:
+        """Split the particles stretched beyond setup.split_area (numerics/splitting.py)
+        within each phase's particle budget; returns the number split per phase."""
+        s = self.s
+        done = {}
+        for k in self.names:
+            e = ev[k]
+            room = int(s.split_max_factor * self.n_initial[k]) - self.V[k].size
+            area = self.V[k] / e.h
+            mask = (area > s.split_area) & (e.h > s.split_min_h)
+            m = int(mask.sum())
+            if m == 0 or room < 6:
+                continue
+            if 6 * m > room:  # the most stretched first
+                keep = np.argsort(-np.where(mask, area, -1.0))[: room // 6]
+                mask = np.zeros_like(mask)
+                mask[keep] = True
+            pos, vel, V, l, l0, parent = split(self.pos[k], self.vel[k], self.V[k], e.h, self.l[k], self.l0[k],
+                                               mask, s.eta)
+            if self.has_walls:
+                enforce(pos, vel, self.pos[k][parent], s.walls_1d, s.walls_2d)
+            self.pos[k], self.vel[k], self.V[k], self.l[k], self.l0[k] = pos, vel, V, l, l0
+            self.l_cap[k] = s.growth * l0
+            self._g_t[k] = np.ascontiguousarray(self._g_t[k][parent])
+            self._g_n[k] = np.ascontiguousarray(self._g_n[k][parent])
+            done[k] = int(mask.sum())
+        return done
+
     # ------------------------------------------------------------ diagnostics
     def snapshot(self, ev) -> Snapshot:
         s = self.s
@@ -328,6 +359,12 @@ def _run(setup: Setup, observers) -> RunStats:
     try:
         while True:
             ev = eng.evaluate(eng.pos, eng.vel)
+            if setup.split_enabled:
+                done = eng.split_stretched(ev)
+                if done:
+                    for k, m in done.items():
+                        stats.splits[k] = stats.splits.get(k, 0) + m
+                    ev = eng.evaluate(eng.pos, eng.vel)
             eps_t = 1e-9 * max(1.0, setup.t_end)
             if isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t:
                 emit("on_snapshot", eng.snapshot(ev))
@@ -380,6 +417,9 @@ def _run(setup: Setup, observers) -> RunStats:
     stats.steps = eng.step
     stats.wall_time = _time.perf_counter() - t0
     stats.removed = {k: 0 for k in eng.names}
+    if stats.splits:
+        stats.message = (stats.message + "; " if stats.message else "") + "split " + ", ".join(
+            f"{m} {k} particles" for k, m in stats.splits.items())
     if eng.wall_hits:
         stats.message = (stats.message + "; " if stats.message else "") + f"{eng.wall_hits} wall crossings corrected"
     return stats

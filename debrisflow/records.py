@@ -63,6 +63,7 @@ class RunStats:
     wall_time: float = 0.0
     particles: Dict[str, int] = field(default_factory=dict)
     removed: Dict[str, int] = field(default_factory=dict)
+    splits: Dict[str, int] = field(default_factory=dict)  # particles split into 7 (2D stretched fronts)
 
     def as_dict(self) -> dict:
         return {
@@ -75,6 +76,7 @@ class RunStats:
             "wall_time": self.wall_time,
             "particles": dict(self.particles),
             "removed": dict(self.removed),
+            "splits": dict(self.splits),
         }
 
 

@@ -87,6 +87,10 @@ class Setup:
     deposit_speed: float
     runout_direction: np.ndarray  # (2,), map frame
     threads: int
+    split_enabled: bool
+    split_area: float  # m^2: split particles with V/h above this
+    split_min_h: float
+    split_max_factor: float
     phases: Dict[str, PhaseSetup] = field(default_factory=dict)
 
     def to_map(self, pos: np.ndarray) -> np.ndarray:
@@ -288,5 +292,8 @@ def lower(case: S.Case) -> Setup:
         stop_ke_fraction=stop.kinetic_energy_fraction if stop else 0.0,
         stop_min_time=stop.min_time if stop else 0.0, stop_max_speed=stop.max_speed if stop else 0.0, max_steps=t.max_steps,
         front_threshold=out.front_threshold, deposit_speed=out.deposit_speed, runout_direction=rd,
-        threads=num.threads, phases=phases,
+        threads=num.threads,
+        split_enabled=num.splitting.enabled and d == 2,
+        split_area=num.splitting.area_ratio * dx * dx, split_min_h=num.splitting.min_height,
+        split_max_factor=num.splitting.max_particles_factor, phases=phases,
     )

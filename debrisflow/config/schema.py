@@ -279,6 +279,31 @@ DEFAULT_SMOOTHING_RATIO = {
 }
 
 
+class Splitting(Strict):
+    """Particle splitting where a 2D flow stretches its particles (a thin front)."""
+
+    enabled: bool = Field(
+        False,
+        description="Split stretched particles (2D only; in 1D l grows freely). Opt-in: in a channel dam "
+        "break it carries the thin front to (and 1.3 m past) the exact 1 cm front that it otherwise stalls "
+        "2 m short of, but adds noise behind it (README, known limitations). Default false.",
+    )
+    area_ratio: float = Field(
+        2.0,
+        gt=1.0,
+        le=100.0,
+        description="Split a particle whose plan area V/h exceeds this multiple of dx^2 (-). Default 2.",
+    )
+    min_height: float = Field(
+        1.0e-3, gt=0.0, description="Never split particles thinner than this (m). Default 1e-3."
+    )
+    max_particles_factor: float = Field(
+        20.0,
+        ge=1.0,
+        description="Stop splitting once a phase has this many times its initial particles (-). Default 20.",
+    )
+
+
 class Numerics(Strict):
     particle_spacing: float = Field(
         gt=0.0, description="Initial lattice spacing dx of the particles (m), > 0. Required."
@@ -320,6 +345,11 @@ class Numerics(Strict):
         gt=0.0,
         lt=1.0,
         description="Below this solid fraction 1-n the buoyancy term of the solid is capped at its value there (-). Default 0.05.",
+    )
+    splitting: Splitting = Field(
+        default_factory=Splitting,
+        description="Particle splitting at stretched 2D fronts (Vacondio et al. 2013): each split particle "
+        "becomes 7 of a seventh of its volume (centre and hexagon), mass and momentum exactly kept.",
     )
     calibrate_volumes: bool = Field(
         True, description="Scale initial volumes so the summed height equals the intended one on the lattice. Default true."
@@ -448,6 +478,8 @@ class Case(Strict):
                 raise ValueError(f"bed.direction_deg must be 0 or 180 in 1D, got {self.bed.direction_deg}")
         if self.output.runout_direction is not None and len(self.output.runout_direction) != d:
             raise ValueError(f"output.runout_direction needs {d} component(s)")
+        if self.numerics.splitting.enabled and d == 1:
+            raise ValueError("numerics.splitting.enabled is for 2D cases (in 1D the smoothing length grows freely)")
         if self.numerics.smoothing_ratio is None:
             # resolve the kernel/dimension default so the canonical case records what runs
             self.numerics.smoothing_ratio = self.numerics.eta(d)

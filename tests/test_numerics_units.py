@@ -1,0 +1,372 @@
+"""Unit checks of the numerical building blocks: kernels, neighbour lists,
+summation heights, the local implicit step, and Numba threading.
+
+Each test states what it measures; tolerances are set from measured values
+with margin (the measured value is given in the docstring).
+"""
+
+import math
+
+import numba
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from debrisflow.config.schema import Case
+from debrisflow.engine import Engine
+from debrisflow.numerics import sph
+from debrisflow.numerics.kernels import (CUBIC_SPLINE, KERNEL_IDS, SUPPORT, WENDLAND_C2, kernel_all, kernel_w,
+                                         lattice_volume_factor)
+from debrisflow.numerics.local_step import local_solve
+from debrisflow.numerics.neighbours import build_grid, grid_frame, neighbour_list
+from debrisflow.setup import lower
+
+KERNELS = [("cubic_spline", CUBIC_SPLINE), ("wendland_c2", WENDLAND_C2)]
+
+
+# ---------------------------------------------------------------- kernels
+@pytest.mark.parametrize("name, k", KERNELS)
+@pytest.mark.parametrize("dim", [1, 2])
+@pytest.mark.parametrize("l", [0.37, 2.0])
+def test_kernel_normalised(name, k, dim, l):
+    """int W dV = 1 over the support 2 l (1D: int over x; 2D: int 2 pi r W dr),
+    by adaptive quadrature split at the cubic spline's joint q = 1.
+    Measured: |int - 1| < 3e-16; asserted 1e-12."""
+    if dim == 1:
+        val = 2.0 * quad(lambda r: kernel_w(k, 1, r, l), 0.0, SUPPORT * l, points=[l], epsabs=1e-14, epsrel=1e-13)[0]
+    else:
+        val = quad(lambda r: 2.0 * math.pi * r * kernel_w(k, 2, r, l), 0.0, SUPPORT * l, points=[l],
+                   epsabs=1e-14, epsrel=1e-13)[0]
+    assert abs(val - 1.0) < 1e-12, val
+
+
+@pytest.mark.parametrize("name, k", KERNELS)
+@pytest.mark.parametrize("dim", [1, 2])
+def test_kernel_derivatives_match_finite_differences(name, k, dim):
+    """F = (dW/dr)/r and dW/dl against central differences (step 1e-6 l) at
+    q = 0.05 ... 1.95 avoiding the joint q = 1: relative error measured
+    < 1e-8 (F) and < 1e-8 (dW/dl) of the largest |value|; asserted 1e-6.
+    Also W(r >= 2 l) = 0 and F(0) = 0 (finite, used for the self term)."""
+    l = 0.8
+    e = 1e-6 * l
+    qs = np.concatenate([np.linspace(0.05, 0.95, 10), np.linspace(1.05, 1.95, 10)])
+    F_num, F_an, L_num, L_an = [], [], [], []
+    for q in qs:
+        r = q * l
+        w, F, dwdl = kernel_all(k, dim, r, l)
+        assert w == pytest.approx(kernel_w(k, dim, r, l), rel=1e-14)
+        F_an.append(F)
+        F_num.append((kernel_w(k, dim, r + e, l) - kernel_w(k, dim, r - e, l)) / (2 * e) / r)
+        L_an.append(dwdl)
+        L_num.append((kernel_w(k, dim, r, l + e) - kernel_w(k, dim, r, l - e)) / (2 * e))
+    F_num, F_an, L_num, L_an = map(np.array, (F_num, F_an, L_num, L_an))
+    assert np.abs(F_an - F_num).max() <= 1e-6 * np.abs(F_an).max()
+    assert np.abs(L_an - L_num).max() <= 1e-6 * np.abs(L_an).max()
+    assert kernel_w(k, dim, SUPPORT * l, l) == 0.0
+    assert kernel_all(k, dim, 3.0 * l, l) == (0.0, 0.0, 0.0)
+    assert kernel_all(k, dim, 0.0, l)[1] == 0.0
+
+
+def _lattice_sum(k, dim, l, n):
+    idx = np.arange(-n, n + 1, dtype=float)
+    if dim == 1:
+        r = np.abs(idx)
+    else:
+        gx, gy = np.meshgrid(idx, idx)
+        r = np.hypot(gx, gy).ravel()
+    return math.fsum(kernel_w(k, dim, float(ri), l) for ri in r)
+
+
+@pytest.mark.parametrize("name, k", KERNELS)
+@pytest.mark.parametrize("dim", [1, 2])
+@pytest.mark.parametrize("eta", [1.0, 1.2, 1.5])
+def test_lattice_volume_factor_makes_lattice_sum_one(name, k, dim, eta):
+    """With V = c h dx^d and l = eta (V/h)^(1/d) = eta c^(1/d) dx, the lattice
+    sum c dx^d sum W(r, l) is 1 (dx = 1 here; the sum is scale free), computed
+    independently over a lattice wider than the support. Measured |sum - 1|
+    < 4e-16; asserted 1e-13. The correction itself, |c - 1|, is 0 to 3.9%
+    (0.02% to 0.4% for the cubic spline)."""
+    c = lattice_volume_factor(name, dim, eta)
+    l = eta * c ** (1.0 / dim)
+    s = c * _lattice_sum(k, dim, l, int(math.ceil(SUPPORT * l)) + 2)
+    assert abs(s - 1.0) < 1e-13, (c, s)
+    assert abs(c - 1.0) < 0.05
+
+
+# ------------------------------------------------------------- neighbours
+def _brute(qpos, qrad, nq, spos, srad):
+    out = []
+    for i in range(nq):
+        d = np.hypot(spos[:, 0] - qpos[i, 0], spos[:, 1] - qpos[i, 1])
+        out.append(set(np.nonzero(d < np.maximum(qrad[i], srad))[0].tolist()))
+    return out
+
+
+def _listed(offs, nbr, nq):
+    sets = [nbr[offs[i]:offs[i + 1]] for i in range(nq)]
+    for s in sets:  # no duplicates
+        assert len(np.unique(s)) == len(s)
+    return [set(s.tolist()) for s in sets]
+
+
+def _random_set(rng, n, dim, spread=10.0):
+    pos = np.zeros((n, 2))
+    pos[:, 0] = rng.uniform(-spread, spread, n)
+    if dim == 2:
+        pos[:, 1] = rng.uniform(-0.5 * spread, 0.5 * spread, n)
+    rad = 0.02 * 50.0 ** rng.uniform(0.0, 1.0, n)  # radii from 0.02 to 1 m: factor 50
+    # a few clustered points at one place (many per cell)
+    pos[: n // 20] = pos[0] + rng.normal(0.0, 0.01, (n // 20, 2)) * (1 if dim == 2 else np.array([1.0, 0.0]))
+    return pos, rad
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+def test_neighbour_list_equals_brute_force_same_set(dim):
+    """Same query and source set (1,500 random points, radii varying by a
+    factor 50, a cluster): the CSR list equals the brute-force pairs
+    |x_i - x_j| < max(rad_i, rad_j), without duplicates, self included."""
+    rng = np.random.default_rng(1 + dim)
+    pos, rad = _random_set(rng, 1500, dim)
+    x0, y0, cell, nx, ny = grid_frame([pos], [rad])
+    g = build_grid(pos, rad, x0, y0, cell, nx, ny)
+    offs, nbr = neighbour_list(pos, rad, pos.shape[0], pos, g)
+    got = _listed(offs, nbr, pos.shape[0])
+    assert got == _brute(pos, rad, pos.shape[0], pos, rad)
+    assert all(i in s for i, s in enumerate(got))
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+def test_neighbour_list_equals_brute_force_other_set(dim):
+    """Query set different from the source set (as for the other phase), and
+    only its first nq rows queried (the real particles before the ghosts):
+    equals brute force with the query's own radius and the source's radius."""
+    rng = np.random.default_rng(10 + dim)
+    spos, srad = _random_set(rng, 1200, dim)
+    qpos, qrad = _random_set(rng, 900, dim, spread=12.0)
+    x0, y0, cell, nx, ny = grid_frame([qpos, spos], [qrad, srad])
+    g = build_grid(spos, srad, x0, y0, cell, nx, ny)
+    nq = 700
+    offs, nbr = neighbour_list(qpos, qrad, nq, spos, g)
+    assert offs.size == nq + 1
+    assert _listed(offs, nbr, nq) == _brute(qpos, qrad, nq, spos, srad)
+
+
+# ------------------------------------------------------ summation heights
+@pytest.mark.parametrize("name, k, eta", [("cubic_spline", CUBIC_SPLINE, 1.2), ("wendland_c2", WENDLAND_C2, 1.5),
+                                          ("cubic_spline", CUBIC_SPLINE, 1.0)])
+@pytest.mark.parametrize("dim", [1, 2])
+def test_summation_heights_on_calibrated_lattice(name, k, eta, dim):
+    """A uniform lattice (dx = 0.1 m, h = 0.7 m) with calibrated volumes
+    V = c h dx^d: the Newton-solved summed height equals 0.7 m in the bulk
+    (two search radii from the edge; the lists are widened, as in the engine, for
+    edge particles whose l outgrows them) to 1e-10 relative (measured < 2e-15), with
+    l = eta c^(1/d) dx and the grad-h factor Omega = 1 + l/(d h) sum V dW/dl
+    positive."""
+    dx, h0 = 0.1, 0.7
+    c = lattice_volume_factor(name, dim, eta)
+    n1 = 40 if dim == 2 else 200
+    idx = (np.arange(n1) + 0.5) * dx
+    if dim == 1:
+        pos = np.column_stack([idx, np.zeros(n1)])
+    else:
+        gx, gy = np.meshgrid(idx, idx)
+        pos = np.column_stack([gx.ravel(), gy.ravel()])
+    n = pos.shape[0]
+    V = np.full(n, c * h0 * dx**dim)
+    l0 = eta * (V / h0) ** (1.0 / dim)
+    margin = 1.25
+    for _ in range(6):  # as engine.evaluate: widen the lists while an edge particle's l outgrows them
+        l = l0.copy()
+        rad = SUPPORT * margin * l
+        x0, y0, cell, nx, ny = grid_frame([pos], [rad])
+        g = build_grid(pos, rad, x0, y0, cell, nx, ny)
+        offs, nbr = neighbour_list(pos, rad, n, pos, g)
+        h, om = np.empty(n), np.empty(n)
+        bad = sph.summation_heights(pos, V, l, 100.0 * l0, rad / SUPPORT, n, offs, nbr, k, dim, eta, 1e-8, 30,
+                                    True, h, om)
+        if bad == 0:
+            break
+        margin *= 1.5
+    assert bad == 0
+    edge = 2 * SUPPORT * 1.25 * l0.max()
+    L = n1 * dx
+    bulk = np.all((pos[:, :dim] > edge) & (pos[:, :dim] < L - edge), axis=1)
+    assert bulk.sum() > 50
+    assert np.abs(h[bulk] / h0 - 1.0).max() < 1e-10
+    assert np.allclose(l[bulk], eta * c ** (1.0 / dim) * dx, rtol=1e-10)
+    assert np.all(om[bulk] > 0.0)
+
+
+# --------------------------------------------------------- local implicit step
+RHO_S, RHO_W = 2000.0, 1000.0
+
+
+@pytest.mark.parametrize("z", [1e-3, 0.1, 1.0, 30.0, 1e4])
+def test_local_drag_exact_any_dt(z):
+    """Drag only, zero explicit increment (v* = v^n), z = lambda dt from 1e-3
+    to 1e4: the mixture momentum m_s v_s + m_w v_w is kept to round-off
+    (measured <= 2e-16 relative; asserted 1e-14) and the slip decays exactly
+    as exp(-z) (measured <= 1e-15 relative; asserted 1e-12; for z = 1e4 both
+    phases share the mixture velocity to 1e-14 m/s)."""
+    m_s, m_w, k = RHO_S * 0.4, RHO_W * 0.6, 50.0
+    lam = k * (1 / m_s + 1 / m_w)
+    dt = z / lam
+    vs = (0.3, -1.2)
+    vw = (1.1, 0.4)
+    a, b, c_, d = local_solve(m_s, m_w, k, 0.0, 0.0, 0.0, dt, vs[0], vs[1], vs[0], vs[1], vw[0], vw[1], vw[0], vw[1])
+    for comp, (s0, w0, s1, w1) in enumerate([(vs[0], vw[0], a, c_), (vs[1], vw[1], b, d)]):
+        p0 = m_s * s0 + m_w * w0
+        scale = m_s * abs(s0) + m_w * abs(w0)
+        assert abs(m_s * s1 + m_w * w1 - p0) <= 1e-14 * scale
+        slip0 = w0 - s0
+        expect = slip0 * math.exp(-z)
+        assert abs((w1 - s1) - expect) <= 1e-12 * abs(slip0) + 1e-14
+
+
+def test_local_drag_with_explicit_increment_reaches_terminal_slip():
+    """With a constant explicit acceleration difference and z >> 1 the slip
+    tends to its terminal value (a_w - a_s)/lambda (module doc); measured
+    relative error 1/z, asserted 2/z at z = 1e3."""
+    m_s, m_w, k = RHO_S * 0.4, RHO_W * 0.6, 50.0
+    lam = k * (1 / m_s + 1 / m_w)
+    z = 1e3
+    dt = z / lam
+    a_s, a_w = 0.0, 2.0  # m/s^2, explicit accelerations over the step
+    a, b, c_, d = local_solve(m_s, m_w, k, 0.0, 0.0, 0.0, dt, 0.0, 0.0, a_s * dt, 0.0, 0.0, 0.0, a_w * dt, 0.0)
+    terminal = (a_w - a_s) / lam
+    assert abs((c_ - a) / terminal - 1.0) <= 2.0 / z
+
+
+def test_local_coulomb_sticks_below_bound_and_slides_above():
+    """A solid at rest (single phase, m_s = 800 kg/m^2, F_c = 4000 Pa) with a
+    driving increment m_s |v*| below dt F_c stays at exactly 0 (both
+    components); above it moves along v* with speed |v*| - dt F_c / m_s (to
+    1e-14 relative). Two-phase with drag: the speed lost is dt F_c / m_eff,
+    1/m_eff = (m_s + m_w phi_1) / (M m_s)."""
+    m_s, Fc, dt = 800.0, 4000.0, 0.01
+    bound = dt * Fc / m_s  # 0.05 m/s
+    d = np.array([0.6, -0.8])
+    for frac in (0.0, 0.3, 0.999999):
+        v = frac * bound * d
+        out = local_solve(m_s, 0.0, 0.0, Fc, 0.0, 0.0, dt, 0.0, 0.0, v[0], v[1], 0.0, 0.0, 0.0, 0.0)
+        assert out[0] == 0.0 and out[1] == 0.0
+    v = 3.0 * bound * d
+    out = local_solve(m_s, 0.0, 0.0, Fc, 0.0, 0.0, dt, 0.0, 0.0, v[0], v[1], 0.0, 0.0, 0.0, 0.0)
+    assert np.allclose(out[:2], 2.0 * bound * d, rtol=1e-14, atol=0.0)
+    # two-phase, both phases at the same velocity (no slip): friction acts on the drag-coupled inertia
+    m_w, k = 600.0, 200.0
+    M = m_s + m_w
+    z = k * (1 / m_s + 1 / m_w) * dt
+    phi1 = -math.expm1(-z) / z
+    inv_meff = (m_s + m_w * phi1) / (M * m_s)
+    u = 0.4
+    out = local_solve(m_s, m_w, k, Fc, 0.0, 0.0, dt, u, 0.0, u, 0.0, u, 0.0, u, 0.0)
+    assert out[0] == pytest.approx(u - dt * Fc * inv_meff, rel=1e-13)
+    # the fluid receives the reaction (1 - phi1)/M of the impulse; mixture momentum loses exactly dt F_c
+    assert m_s * out[0] + m_w * out[2] == pytest.approx(M * u - dt * Fc, rel=1e-13)
+
+
+def test_local_locked_limit_decelerates_mixture():
+    """Locked limit (k = 1e12, z ~ 1e10): a column moving at 1 m/s decelerates
+    as a whole by F_c / (m_s + m_w), both phases to 1e-8 relative of the
+    change (measured 1e-10)."""
+    m_s, m_w, Fc, dt = 800.0, 600.0, 4000.0, 0.01
+    u = 1.0
+    out = local_solve(m_s, m_w, 1e12, Fc, 0.0, 0.0, dt, u, 0.0, u, 0.0, u, 0.0, u, 0.0)
+    dv = dt * Fc / (m_s + m_w)
+    assert abs((u - out[0]) / dv - 1.0) < 1e-8
+    assert abs((u - out[2]) / dv - 1.0) < 1e-8
+    assert out[1] == 0.0 and out[3] == 0.0
+
+
+def test_local_coulomb_no_sign_chatter():
+    """Zero driving (v* = v^n) on a moving solid: repeated steps reduce its speed
+    by exactly dt F_c / m_s per step, bring it to exactly 0 (no overshoot to the
+    other sign) and keep it there for 50 more steps. With a drag-coupled
+    fluid moving on, the solid stays exactly at 0 once stopped while the fluid
+    decays monotonically (its drag on the solid stays below the friction
+    bound)."""
+    m_s, Fc, dt = 800.0, 4000.0, 0.01
+    v = np.array([0.123, -0.077])
+    speeds = []
+    for _ in range(100):
+        out = local_solve(m_s, 0.0, 0.0, Fc, 0.0, 0.0, dt, v[0], v[1], v[0], v[1], 0.0, 0.0, 0.0, 0.0)
+        nv = np.array(out[:2])
+        if np.any(nv != 0.0):
+            assert np.all(np.sign(nv) == np.sign(v))
+        v = nv
+        speeds.append(math.hypot(*v))
+    speeds = np.array(speeds)
+    stop = int(np.nonzero(speeds == 0.0)[0][0])
+    assert stop == math.ceil(math.hypot(0.123, 0.077) / (dt * Fc / m_s)) - 1
+    assert np.all(speeds[stop:] == 0.0) and stop < 50
+    assert np.all(np.diff(speeds) <= 0.0)
+    # two-phase: the solid stops and stays stopped; the fluid relaxes
+    m_w, k = 600.0, 2000.0
+    vs = np.array([0.3, 0.0])
+    vw = np.array([0.5, 0.0])
+    hist_s, hist_w = [], []
+    for _ in range(200):
+        a, b, c_, d = local_solve(m_s, m_w, k, Fc, 0.0, 0.0, dt, vs[0], vs[1], vs[0], vs[1], vw[0], vw[1], vw[0], vw[1])
+        vs, vw = np.array([a, b]), np.array([c_, d])
+        hist_s.append(vs.copy())
+        hist_w.append(vw.copy())
+    hist_s, hist_w = np.array(hist_s), np.array(hist_w)
+    first = int(np.nonzero(np.all(hist_s == 0.0, axis=1))[0][0])
+    assert first < 100 and np.all(hist_s[first:] == 0.0)
+    assert np.all(hist_w[:, 1] == 0.0) and np.all(np.diff(hist_w[first:, 0]) <= 0.0) and hist_w[-1, 0] >= 0.0
+
+
+# ------------------------------------------------ Numba threading regression
+def _two_phase_setup():
+    case = dict(
+        dimension=2,
+        phases=dict(solid=dict(density=RHO_S, basal=dict(law="coulomb", friction_angle_deg=20.0)),
+                    fluid=dict(density=RHO_W, basal=dict(law="manning", coefficient=0.03))),
+        drag=dict(law="anderson", terminal_velocity=1e-2, exponent=1.0),
+        initial=[
+            dict(region=dict(shape="rectangle", x_min=0.0, x_max=1.0, y_min=0.0, y_max=0.6), h_s=0.3, h_w=0.5,
+                 solid_velocity=[0.3, 0.1], fluid_velocity=[0.5, -0.2]),
+            dict(region=dict(shape="rectangle", x_min=1.0, x_max=1.6, y_min=0.0, y_max=0.6), h_s=0.6, h_w=0.2),
+        ],
+        walls=[dict(type="polyline", points=[[-0.5, -0.2], [3.0, -0.2], [3.0, 1.0], [-0.5, 1.0]], closed=True)],
+        numerics=dict(particle_spacing=0.04),
+        time=dict(end=1.0),
+    )
+    return lower(Case.model_validate(case))
+
+
+def _run_steps(threads, nsteps=3):
+    previous = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        eng = Engine(_two_phase_setup())
+        evs = []
+        for _ in range(nsteps):
+            ev = eng.evaluate(eng.pos, eng.vel)
+            evs.append({k: (e.h.copy(), e.om.copy(), e.l.copy(), e.h_oth.copy(), e.v_oth.copy(), e.acc.copy())
+                        for k, e in ev.items()})
+            eng.advance(ev, min(eng.dt_cfl(ev), 0.01))
+        return evs, {k: v.copy() for k, v in eng.pos.items()}, {k: v.copy() for k, v in eng.vel.items()}
+    finally:
+        numba.set_num_threads(previous)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs at least 2 Numba threads")
+def test_gather_kernels_identical_with_1_and_2_threads():
+    """DESIGN.md: writes in prange loops can be lost (writes through NamedTuple
+    attributes). Three full steps of a 2D two-phase case with walls (ghosts,
+    corners), drag, Coulomb and Manning (about 600 + 600 particles) with 1 and
+    with 2 Numba threads: every field the gather kernels write (summation
+    heights h, Omega, l; other-phase h and v; accelerations; the local step's
+    velocities, hence positions) is bit-identical."""
+    e1, p1, v1 = _run_steps(1)
+    e2, p2, v2 = _run_steps(2)
+    for s1, s2 in zip(e1, e2):
+        for k in s1:
+            for a, b in zip(s1[k], s2[k]):
+                assert np.array_equal(a, b)
+    for k in p1:
+        assert np.array_equal(p1[k], p2[k]) and np.array_equal(v1[k], v2[k])
+    # and the step actually did something
+    assert np.abs(p1["solid"] - _two_phase_setup().phases["solid"].pos).max() > 1e-4
