@@ -138,13 +138,17 @@ def _inside_polygon(pts: np.ndarray, verts: np.ndarray) -> np.ndarray:
 
 
 def _rings(center, radius, dx):
-    """Concentric rings of spacing dx (Rodriguez-Paz & Bonet's cylindrical dam break)."""
-    nr = max(1, int(round(radius / dx)))
-    dr = radius / nr
-    pts, areas = [], []
-    for k in range(nr):
-        r = (k + 0.5) * dr
-        m = max(1, int(round(2.0 * math.pi * r / dr)))
+    """A centre particle and concentric rings at r_k = k dr (Rodriguez-Paz &
+    Bonet's cylindrical dam break): N rings with dr = R / (N + 1/2), so that
+    the centre covers r < dr/2 and ring k the annulus of width dr around r_k;
+    about 2 pi k particles on ring k, alternately staggered."""
+    nr = max(0, int(round(radius / dx - 0.5)))
+    dr = radius / (nr + 0.5)
+    pts = [np.array([[center[0], center[1]]])]
+    areas = [np.array([math.pi * 0.25 * dr * dr])]
+    for k in range(1, nr + 1):
+        r = k * dr
+        m = max(1, int(round(2.0 * math.pi * k)))
         th = (np.arange(m) + 0.5 * (k % 2)) * 2.0 * math.pi / m
         pts.append(np.column_stack([center[0] + r * np.cos(th), center[1] + r * np.sin(th)]))
         areas.append(np.full(m, 2.0 * math.pi * r * dr / m))
@@ -180,6 +184,18 @@ def seed_region(reg: S.Region, dx: float):
 
 
 # ------------------------------------------------------------------ lowering
+def _corners(segs: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Pairs of wall segments that share an end point, whichever polylines they
+    belong to (walls.py makes the double-mirror ghosts of a corner)."""
+    ends = [(segs[i, :2], segs[i, 2:]) for i in range(len(segs))]
+    pairs = []
+    for i in range(len(segs)):
+        for j in range(i + 1, len(segs)):
+            if any(np.allclose(a, b, atol=tol) for a in ends[i] for b in ends[j]):
+                pairs.append([i, j])
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2)
+
+
 def _snapshot_times(t: S.Time) -> np.ndarray:
     if t.snapshot_times is not None:
         ts = sorted(set([0.0] + [float(x) for x in t.snapshot_times if x <= t.end] + [t.end]))
@@ -255,18 +271,14 @@ def lower(case: S.Case) -> Setup:
         phases[name] = PhaseSetup(name, spec.density, np.ascontiguousarray(pos), np.ascontiguousarray(vel), V, h0)
 
     walls_1d = np.array([w.x for w in case.walls if isinstance(w, S.PointWall)], dtype=float)
-    segs, corners = [], []
+    segs = []
     for w in case.walls:
         if isinstance(w, S.PolylineWall):
             pts = list(w.points) + ([w.points[0]] if w.closed else [])
-            first = len(segs)
             for p, q in zip(pts[:-1], pts[1:]):
                 segs.append([p[0], p[1], q[0], q[1]])
-            corners += [[j, j + 1] for j in range(first, len(segs) - 1)]
-            if w.closed and len(segs) - first > 1:
-                corners.append([len(segs) - 1, first])
     walls_2d = np.array(segs, dtype=float).reshape(-1, 4)
-    wall_corners = np.array(corners, dtype=np.int64).reshape(-1, 2)
+    wall_corners = _corners(walls_2d)
 
     visc = num.viscosity
     alpha, beta = (visc.alpha, visc.beta) if isinstance(visc, S.MonaghanViscosity) else (0.0, 0.0)

@@ -31,7 +31,7 @@ KERNELS = [("cubic_spline", CUBIC_SPLINE), ("wendland_c2", WENDLAND_C2)]
 def test_kernel_normalised(name, k, dim, l):
     """int W dV = 1 over the support 2 l (1D: int over x; 2D: int 2 pi r W dr),
     by adaptive quadrature split at the cubic spline's joint q = 1.
-    Measured: |int - 1| < 3e-16; asserted 1e-12."""
+    Measured: |int - 1| <= 2.2e-16; asserted 1e-12."""
     if dim == 1:
         val = 2.0 * quad(lambda r: kernel_w(k, 1, r, l), 0.0, SUPPORT * l, points=[l], epsabs=1e-14, epsrel=1e-13)[0]
     else:
@@ -44,8 +44,8 @@ def test_kernel_normalised(name, k, dim, l):
 @pytest.mark.parametrize("dim", [1, 2])
 def test_kernel_derivatives_match_finite_differences(name, k, dim):
     """F = (dW/dr)/r and dW/dl against central differences (step 1e-6 l) at
-    q = 0.05 ... 1.95 avoiding the joint q = 1: relative error measured
-    < 1e-8 (F) and < 1e-8 (dW/dl) of the largest |value|; asserted 1e-6.
+    q = 0.05 ... 1.95 avoiding the joint q = 1: error measured <= 5e-10 (F)
+    and <= 2e-10 (dW/dl) of the largest |value|; asserted 1e-6.
     Also W(r >= 2 l) = 0 and F(0) = 0 (finite, used for the self term)."""
     l = 0.8
     e = 1e-6 * l
@@ -84,7 +84,7 @@ def test_lattice_volume_factor_makes_lattice_sum_one(name, k, dim, eta):
     """With V = c h dx^d and l = eta (V/h)^(1/d) = eta c^(1/d) dx, the lattice
     sum c dx^d sum W(r, l) is 1 (dx = 1 here; the sum is scale free), computed
     independently over a lattice wider than the support. Measured |sum - 1|
-    < 4e-16; asserted 1e-13. The correction itself, |c - 1|, is 0 to 3.9%
+    <= 7e-16; asserted 1e-13. The correction itself, |c - 1|, is 0 to 3.9%
     (0.02% to 0.4% for the cubic spline)."""
     c = lattice_volume_factor(name, dim, eta)
     l = eta * c ** (1.0 / dim)
@@ -159,7 +159,7 @@ def test_summation_heights_on_calibrated_lattice(name, k, eta, dim):
     """A uniform lattice (dx = 0.1 m, h = 0.7 m) with calibrated volumes
     V = c h dx^d: the Newton-solved summed height equals 0.7 m in the bulk
     (two search radii from the edge; the lists are widened, as in the engine, for
-    edge particles whose l outgrows them) to 1e-10 relative (measured < 2e-15), with
+    edge particles whose l outgrows them) to 1e-10 relative (measured <= 1.5e-14), with
     l = eta c^(1/d) dx and the grad-h factor Omega = 1 + l/(d h) sum V dW/dl
     positive."""
     dx, h0 = 0.1, 0.7
@@ -205,9 +205,8 @@ RHO_S, RHO_W = 2000.0, 1000.0
 def test_local_drag_exact_any_dt(z):
     """Drag only, zero explicit increment (v* = v^n), z = lambda dt from 1e-3
     to 1e4: the mixture momentum m_s v_s + m_w v_w is kept to round-off
-    (measured <= 2e-16 relative; asserted 1e-14) and the slip decays exactly
-    as exp(-z) (measured <= 1e-15 relative; asserted 1e-12; for z = 1e4 both
-    phases share the mixture velocity to 1e-14 m/s)."""
+    (measured <= 2.6e-16 relative; asserted 1e-14) and the slip decays exactly
+    as exp(-z) (measured <= 1.4e-16 relative; asserted 1e-12)."""
     m_s, m_w, k = RHO_S * 0.4, RHO_W * 0.6, 50.0
     lam = k * (1 / m_s + 1 / m_w)
     dt = z / lam
@@ -224,9 +223,10 @@ def test_local_drag_exact_any_dt(z):
 
 
 def test_local_drag_with_explicit_increment_reaches_terminal_slip():
-    """With a constant explicit acceleration difference and z >> 1 the slip
-    tends to its terminal value (a_w - a_s)/lambda (module doc); measured
-    relative error 1/z, asserted 2/z at z = 1e3."""
+    """Starting without slip, with a constant explicit acceleration difference
+    held over the step and z = 1e3, the slip reaches its terminal value
+    (a_w - a_s)/lambda (module doc: exact for a constant increment, up to
+    e^-z): measured relative error 3e-14, asserted 1e-12."""
     m_s, m_w, k = RHO_S * 0.4, RHO_W * 0.6, 50.0
     lam = k * (1 / m_s + 1 / m_w)
     z = 1e3
@@ -234,7 +234,7 @@ def test_local_drag_with_explicit_increment_reaches_terminal_slip():
     a_s, a_w = 0.0, 2.0  # m/s^2, explicit accelerations over the step
     a, b, c_, d = local_solve(m_s, m_w, k, 0.0, 0.0, 0.0, dt, 0.0, 0.0, a_s * dt, 0.0, 0.0, 0.0, a_w * dt, 0.0)
     terminal = (a_w - a_s) / lam
-    assert abs((c_ - a) / terminal - 1.0) <= 2.0 / z
+    assert abs((c_ - a) / terminal - 1.0) <= 1e-12
 
 
 def test_local_coulomb_sticks_below_bound_and_slides_above():
@@ -267,15 +267,18 @@ def test_local_coulomb_sticks_below_bound_and_slides_above():
 
 
 def test_local_locked_limit_decelerates_mixture():
-    """Locked limit (k = 1e12, z ~ 1e10): a column moving at 1 m/s decelerates
-    as a whole by F_c / (m_s + m_w), both phases to 1e-8 relative of the
-    change (measured 1e-10)."""
-    m_s, m_w, Fc, dt = 800.0, 600.0, 4000.0, 0.01
+    """Locked limit (k = 1e12, z = lambda dt = 2.9e7): a column moving at 1 m/s
+    decelerates as a whole by dt F_c / (m_s + m_w), both phases. The relative
+    deviation is the finite-coupling one, m_w phi_1 / m_s = m_w / (m_s z):
+    measured 2.6e-8 (solid) and 3.4e-8 (fluid), asserted below 2 m_w / (m_s z)."""
+    m_s, m_w, Fc, dt, k = 800.0, 600.0, 4000.0, 0.01, 1e12
+    z = k * (1 / m_s + 1 / m_w) * dt
     u = 1.0
-    out = local_solve(m_s, m_w, 1e12, Fc, 0.0, 0.0, dt, u, 0.0, u, 0.0, u, 0.0, u, 0.0)
+    out = local_solve(m_s, m_w, k, Fc, 0.0, 0.0, dt, u, 0.0, u, 0.0, u, 0.0, u, 0.0)
     dv = dt * Fc / (m_s + m_w)
-    assert abs((u - out[0]) / dv - 1.0) < 1e-8
-    assert abs((u - out[2]) / dv - 1.0) < 1e-8
+    tol = 2.0 * m_w / (m_s * z)
+    assert abs((u - out[0]) / dv - 1.0) < tol
+    assert abs((u - out[2]) / dv - 1.0) < tol
     assert out[1] == 0.0 and out[3] == 0.0
 
 

@@ -12,10 +12,11 @@ meets in turn (corners), so a particle never ends a step outside.
 1D walls are points x_w; 2D walls are segments (x0, y0, x1, y1), mirrored
 across the segment's line for particles whose foot lies on the segment
 (half-open, so a straight wall split into collinear segments mirrors each
-particle once), with double mirrors at right-angled (or sharper) corners of a
-polyline (``corners``). Known limits: a wall is two-sided and not a line of sight, so a thin
-wall with flow on both sides couples the two sides through it; non-right
-corners are approximate. With no walls nothing here runs.
+particle once), with double mirrors at right-angled (or sharper) corners
+(``corners``: pairs of segments sharing a vertex). Known limits: a wall is
+two-sided and not a line of sight, so a thin wall with flow on both sides
+couples the two sides through it; non-right corners are approximate. With no
+walls nothing here runs.
 """
 
 import math
