@@ -46,16 +46,18 @@ def _channel(enabled):
         initial=[dict(region=dict(shape="rectangle", x_min=-10, x_max=0, y_min=0, y_max=W), h_s=0, h_w=1.0)],
         walls=[dict(type="polyline", points=[[-10, 0], [20, 0]]), dict(type="polyline", points=[[-10, W], [20, W]]),
                dict(type="polyline", points=[[-10, 0], [-10, W]])],
-        numerics=dict(particle_spacing=0.05, splitting=dict(enabled=enabled)), time=dict(end=1.0)))
+        numerics=dict(particle_spacing=0.05, kernel="cubic_spline", smoothing_ratio=1.2,
+                      splitting=dict(enabled=enabled)), time=dict(end=1.0)))
     f = run.last.phases["fluid"]
     front = fronts(f["position"][:, :1], f["height"], f["volume"], np.array([1.0]), 0.01)[1]
     return run, f, front
 
 
 def test_splitting_carries_the_stalled_channel_front():
-    """Without splitting the channel front stalls about 2 m short of the exact
-    1 cm front (5.32 m); with it the front gets there (measured 6.6 m, the
-    noise of the daughters thickens the tip). Mass and particle bookkeeping exact."""
+    """Cubic spline, smoothing ratio 1.2: without splitting the channel front
+    stalls about 2 m short of the exact 1 cm front (5.32 m); with it the front
+    gets there (measured 6.6 m, the noise of the daughters thickens the tip).
+    Mass and particle bookkeeping exact."""
     _, f_off, front_off = _channel(False)
     run, f_on, front_on = _channel(True)
     assert front_off < 4.0

@@ -235,26 +235,24 @@ def test_v1_channel_dam_break_regression(channel_run):
 
     A REGRESSION GUARD, NOT AN ACCURACY CLAIM. In 2D the thin part stalls:
     the kernels are isotropic, but the flow stretches the particles along x
-    only, so ahead of x ~ 0.8 m their x-spacing (about 4 dx = 0.2 m) reaches
-    the support 2 l and they lose their x-neighbours. Each then sums only its
-    own column, the height freezes at a plateau of about 0.32 m from x = 0.8
-    to 3.1 m (exact 0.33 down to 0.11 m), and with no x-gradient left the
-    particles coast. Measured: relative L1 2.68e-2 (asserted <= 3.2e-2); the
-    leading particles, still 0.21-0.26 m deep (there is no thin tip), reach
-    3.34 m against the exact h = 0.1 m point 3.293 m (asserted within 0.2 m).
-    In the rarefaction (x < 0), where the stretching is small, L1 is 3.26e-3
-    (asserted <= 4.5e-3), against 1e-3 in 1D at this spacing. With
-    smoothing_ratio 1.5 instead of the 2D default 1.2 the stall is milder
-    (L1 1.5e-2, 2.3e-3 for x < 0)."""
+    only, so their x-spacing outgrows the support and they lose their
+    x-neighbours; each then sums only its own column and the particles coast,
+    leaving no thin tip. With the 2D defaults (Wendland C2, smoothing ratio
+    2.0) measured: relative L1 9.99e-3 (asserted <= 1.3e-2), 1.9e-3 in the
+    rarefaction x < 0 (asserted <= 3e-3); the leading particles, still
+    0.14 m deep, reach 4.06 m against the exact h = 0.1 m point 3.29 m
+    (asserted within 1.0 m) and the exact 1 cm front 5.32 m.
+    benchmarks/channel_front_2d.md compares kernels, ratios and splitting
+    (cubic spline 1.2: L1 2.7e-2, leading particles 0.32 m deep at 3.35 m)."""
     snap = channel_run.last
     assert channel_run.stats.status == "complete"
     f = snap.phases["fluid"]
     x, h, V = f["position"][:, 0], f["height"], f["volume"]
     he, _ = ritter(x, snap.time)
-    assert relative_l1(h, he, V) <= 3.2e-2
-    assert relative_l1(h, he, V, x < 0.0) <= 4.5e-3
+    assert relative_l1(h, he, V) <= 1.3e-2
+    assert relative_l1(h, he, V, x < 0.0) <= 3.0e-3
     x01_exact = (2 * math.sqrt(G) - 3 * math.sqrt(G * 0.1)) * snap.time
-    assert abs(x[h >= 0.1].max() - x01_exact) <= 0.2
+    assert abs(x[h >= 0.1].max() - x01_exact) <= 1.0
     y = f["position"][:, 1]
     assert y.min() >= 0.0 and y.max() <= 0.5 and x.min() >= -10.0
 

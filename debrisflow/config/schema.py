@@ -275,8 +275,10 @@ DEFAULT_SMOOTHING_RATIO = {
     ("cubic_spline", 1): 1.0,
     ("cubic_spline", 2): 1.2,
     ("wendland_c2", 1): 1.3,
-    ("wendland_c2", 2): 1.5,
+    ("wendland_c2", 2): 2.0,
 }
+#: kernel by dimension (benchmarks/channel_front_2d.md, README "Defaults and why")
+DEFAULT_KERNEL = {1: "cubic_spline", 2: "wendland_c2"}
 
 
 class Splitting(Strict):
@@ -308,16 +310,18 @@ class Numerics(Strict):
     particle_spacing: float = Field(
         gt=0.0, description="Initial lattice spacing dx of the particles (m), > 0. Required."
     )
-    kernel: Literal["cubic_spline", "wendland_c2"] = Field(
-        "cubic_spline", description="SPH kernel, support 2 l: cubic_spline | wendland_c2. Default cubic_spline."
+    kernel: Optional[Literal["cubic_spline", "wendland_c2"]] = Field(
+        None,
+        description="SPH kernel, support 2 l: cubic_spline | wendland_c2. Default: cubic_spline in 1D, "
+        "wendland_c2 in 2D (free of the pairing instability at the larger smoothing ratio 2D needs).",
     )
     smoothing_ratio: Optional[float] = Field(
         None,
         ge=0.8,
         le=3.0,
         description="eta = l / dx, smoothing length over particle spacing (-), l = eta (V/h)^(1/d). "
-        "Default by kernel and dimension (the smallest stable, most accurate; see DEFAULT_SMOOTHING_RATIO): "
-        "cubic_spline 1.0 in 1D, 1.2 in 2D; wendland_c2 1.3 in 1D, 1.5 in 2D.",
+        "Default by kernel and dimension (see DEFAULT_SMOOTHING_RATIO): cubic_spline 1.0 in 1D, 1.2 in 2D; "
+        "wendland_c2 1.3 in 1D, 2.0 in 2D.",
     )
     max_smoothing_growth: float = Field(
         100.0,
@@ -362,7 +366,11 @@ class Numerics(Strict):
         """The smoothing ratio in force: the given one or the default of DEFAULT_SMOOTHING_RATIO."""
         if self.smoothing_ratio is not None:
             return self.smoothing_ratio
-        return DEFAULT_SMOOTHING_RATIO[(self.kernel, dimension)]
+        return DEFAULT_SMOOTHING_RATIO[(self.kernel_for(dimension), dimension)]
+
+    def kernel_for(self, dimension: int) -> str:
+        """The kernel in force: the given one or DEFAULT_KERNEL of the dimension."""
+        return self.kernel if self.kernel is not None else DEFAULT_KERNEL[dimension]
 
 
 # ------------------------------------------------------------------------ time
@@ -480,8 +488,10 @@ class Case(Strict):
             raise ValueError(f"output.runout_direction needs {d} component(s)")
         if self.numerics.splitting.enabled and d == 1:
             raise ValueError("numerics.splitting.enabled is for 2D cases (in 1D the smoothing length grows freely)")
+        # resolve the dimension-dependent defaults so that the canonical case records what runs
+        if self.numerics.kernel is None:
+            self.numerics.kernel = self.numerics.kernel_for(d)
         if self.numerics.smoothing_ratio is None:
-            # resolve the kernel/dimension default so the canonical case records what runs
             self.numerics.smoothing_ratio = self.numerics.eta(d)
         if not isinstance(self.drag, NoDrag) and (self.phases.solid is None or self.phases.fluid is None):
             raise ValueError(f"drag law '{self.drag.law}' needs both phases; use law: none for a single phase")
