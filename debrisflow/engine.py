@@ -41,7 +41,7 @@ from .setup import Setup
 
 NEWTON_TOL = 1e-8
 NEWTON_MAXIT = 30
-CELL_MARGIN = 1.25  # neighbour cell = 2 l_max * margin, so that l may grow within a stage
+CELL_MARGIN = 1.1  # search radius = support * margin, so that l may grow by 10% within a stage (else the lists are rebuilt)
 
 
 class RunFailed(RuntimeError):
@@ -85,6 +85,7 @@ class Engine:
         self.l0 = {k: v.copy() for k, v in self.l.items()}  # resolution of each particle at its creation
         self.l_cap = {k: setup.growth * v for k, v in self.l.items()}
         self.n_initial = {k: p.n for k, p in setup.phases.items()}
+        self._kmax = {}  # neighbours per particle bound, per list kind (see _neighbours)
         self.t = 0.0
         self.step = 0
         self.wall_hits = 0
@@ -121,7 +122,7 @@ class Engine:
                 P, gn, par = allpos[k]
                 n = pos[k].shape[0]
                 V = self._ext(self.V[k], par)
-                offs, nbr = neighbour_list(P, rads[k], n, P, grids[k])
+                offs, nbr = self._neighbours(("own", k), P, rads[k], n, P, grids[k])
                 l = self.l[k]
                 h = np.empty(n)
                 om = np.empty(n)
@@ -138,7 +139,7 @@ class Engine:
         if self.two:
             for k, o in (("solid", "fluid"), ("fluid", "solid")):
                 a, b = ev[k], ev[o]
-                offs, nbr = neighbour_list(a.pos, rads[k], a.n, b.pos, grids[o])
+                offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o])
                 a.cross = (offs, nbr)
                 la, hb, lb = self._ext(a.l, a.parent), self._ext(b.h, b.parent), self._ext(b.l, b.parent)
                 sph.cross_interpolate(a.pos, la, a.n, b.pos, b.V, lb, offs, nbr, s.kernel, s.dim, a.h_oth, grad[k])
@@ -165,6 +166,13 @@ class Engine:
                              self._ext(p, par), self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim,
                              s.alpha, s.beta, kappa_g, grad[k], self._g_t[k], e.acc)
         return ev
+
+    def _neighbours(self, key, qpos, qrad, nq, spos, grid):
+        """neighbour_list with a one-scan bound from the previous list of this kind."""
+        offs, nbr = neighbour_list(qpos, qrad, nq, spos, grid, self._kmax.get(key, 0))
+        if nq:
+            self._kmax[key] = int(1.25 * np.diff(offs).max()) + 4
+        return offs, nbr
 
     @staticmethod
     def _ext(a, parent):

@@ -108,7 +108,9 @@ def build_grid(pos, rad, x0, y0, cell, nx, ny):
 
 
 @njit(cache=True, inline="always")
-def _scan(i, xi, yi, ri, spos, srad, start, order, base, x0, y0, cell, nx, ny, nbr, p, write):
+def _scan(xi, yi, ri, spos, srad, start, order, base, x0, y0, cell, nx, ny, out, p, limit):
+    """Count the neighbours of (xi, yi) with radius ri; write the first
+    ``limit`` of them to out[p:]. Returns the count."""
     cnt = 0
     ck = cell
     for k in range(nx.shape[0]):
@@ -124,8 +126,8 @@ def _scan(i, xi, yi, ri, spos, srad, start, order, base, x0, y0, cell, nx, ny, n
                     dy = yi - spos[j, 1]
                     rr = max(ri, srad[j])
                     if dx * dx + dy * dy < rr * rr:
-                        if write:
-                            nbr[p + cnt] = j
+                        if cnt < limit:
+                            out[p + cnt] = j
                         cnt += 1
         ck *= 2.0
     return cnt
@@ -136,25 +138,57 @@ def _count(qpos, qrad, nq, spos, srad, start, order, base, x0, y0, cell, nx, ny)
     cnt = np.zeros(nq + 1, dtype=np.int64)
     dummy = np.empty(0, dtype=np.int64)
     for i in prange(nq):
-        cnt[i + 1] = _scan(i, qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
-                           x0, y0, cell, nx, ny, dummy, 0, False)
+        cnt[i + 1] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
+                           x0, y0, cell, nx, ny, dummy, 0, 0)
     return cnt
 
 
 @njit(cache=True, parallel=True)
 def _fill(qpos, qrad, nq, spos, srad, start, order, base, x0, y0, cell, nx, ny, offs, nbr):
     for i in prange(nq):
-        _scan(i, qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
-              x0, y0, cell, nx, ny, nbr, offs[i], True)
+        _scan(qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
+              x0, y0, cell, nx, ny, nbr, offs[i], offs[i + 1] - offs[i])
 
 
-def neighbour_list(qpos, qrad, nq, spos, grid):
+@njit(cache=True, parallel=True)
+def _fill_bounded(qpos, qrad, nq, spos, srad, start, order, base, x0, y0, cell, nx, ny, kmax, buf, cnt):
+    """One scan into rows of kmax slots (buf is flat, nq * kmax)."""
+    for i in prange(nq):
+        cnt[i] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
+                       x0, y0, cell, nx, ny, buf, i * kmax, kmax)
+
+
+@njit(cache=True, parallel=True)
+def _compact(buf, kmax, cnt, offs, nbr):
+    for i in prange(cnt.shape[0]):
+        p = offs[i]
+        q = i * kmax
+        for k in range(cnt[i]):
+            nbr[p + k] = buf[q + k]
+
+
+def neighbour_list(qpos, qrad, nq, spos, grid, kmax=0):
     """CSR neighbours, in the set binned by ``grid`` (positions ``spos``), of the
     first ``nq`` query points ``qpos`` with radii ``qrad``: (offsets of length
-    nq + 1, indices)."""
+    nq + 1, indices).
+
+    With ``kmax`` > 0 (an upper estimate of the neighbours per point, e.g.
+    from the previous evaluation) a single scan fills rows of kmax slots that
+    are then compacted; if any point has more, it counts and fills instead."""
     g = grid
-    cnt = _count(qpos, qrad, nq, spos, g.rad, g.start, g.order, g.base, g.x0, g.y0, g.cell, g.nx, g.ny)
+    args = (qpos, qrad, nq, spos, g.rad, g.start, g.order, g.base, g.x0, g.y0, g.cell, g.nx, g.ny)
+    if kmax > 0 and nq > 0:
+        buf = np.empty(nq * kmax, dtype=np.int64)
+        cnt = np.empty(nq, dtype=np.int64)
+        _fill_bounded(*args, kmax, buf, cnt)
+        if cnt.max() <= kmax:
+            offs = np.zeros(nq + 1, dtype=np.int64)
+            np.cumsum(cnt, out=offs[1:])
+            nbr = np.empty(offs[-1], dtype=np.int64)
+            _compact(buf, kmax, cnt, offs, nbr)
+            return offs, nbr
+    cnt = _count(*args)
     offs = np.cumsum(cnt)
     nbr = np.empty(offs[-1], dtype=np.int64)
-    _fill(qpos, qrad, nq, spos, g.rad, g.start, g.order, g.base, g.x0, g.y0, g.cell, g.nx, g.ny, offs, nbr)
+    _fill(*args, offs, nbr)
     return offs, nbr
