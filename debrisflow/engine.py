@@ -2,9 +2,10 @@
 
 One step from t^n (MODEL.md section 4, and where it does better):
 
-1. evaluate the right-hand side at (x^n, v^n): ghosts for walls, one cell grid
-   for both phases, neighbour lists, summation heights (Newton on l), the other
-   phase interpolated at each particle, partial pressures, accelerations;
+1. evaluate the right-hand side at (x^n, v^n): ghosts for walls, a multi-level
+   cell grid shared by both phases, neighbour lists, summation heights (Newton
+   on l), the other phase interpolated at each particle (its height by a sum,
+   its velocity by a linearly consistent fit), partial pressures, accelerations;
 2. dt = CFL min l/(c + |v|), clipped to dt_max and to the next output time;
 3. the remaining stages of the explicit Runge-Kutta tableau (hyperbolic part);
 4. the local implicit step (``numerics.local_step``): drag exactly, Coulomb
@@ -15,12 +16,12 @@ One step from t^n (MODEL.md section 4, and where it does better):
 5. walls: particles that crossed one are put back; finiteness checks.
 
 Absent things cost nothing: a missing phase has no arrays and no loops, no
-walls means no ghosts, no drag and no friction skip step 4.
+walls means no ghosts, no drag and no friction skip step 4. Optionally (2D),
+particles stretched at thin fronts are split between steps (numerics/splitting.py).
 """
 
 from __future__ import annotations
 
-import math
 import time as _time
 from dataclasses import dataclass
 from typing import Dict, List, Optional

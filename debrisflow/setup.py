@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional
+from typing import Dict
 
 import numpy as np
 
@@ -222,7 +222,6 @@ def lower(case: S.Case) -> Setup:
     g_t = g * math.sin(th) * sdir
 
     solid, fluid = case.phases.solid, case.phases.fluid
-    rho_w = fluid.density if fluid else 0.0
     # drag
     if isinstance(case.drag, S.DarcyDrag):
         drag_law, drag_p = D.DRAG_DARCY, (case.drag.viscosity / case.drag.permeability, 0.0)

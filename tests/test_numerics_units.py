@@ -15,7 +15,7 @@ from scipy.integrate import quad
 from debrisflow.config.schema import Case
 from debrisflow.engine import Engine
 from debrisflow.numerics import sph
-from debrisflow.numerics.kernels import (CUBIC_SPLINE, KERNEL_IDS, SUPPORT, WENDLAND_C2, kernel_all, kernel_w,
+from debrisflow.numerics.kernels import (CUBIC_SPLINE, SUPPORT, WENDLAND_C2, kernel_all, kernel_w,
                                          lattice_volume_factor)
 from debrisflow.numerics.local_step import local_solve
 from debrisflow.numerics.neighbours import build_grid, grid_frame, neighbour_list

@@ -65,7 +65,6 @@ def test_v5_keeps_buoyancy(v5_run):
     the grad-n term would show a single state 1.20383 m there instead."""
     f = v5_run.last.phases["fluid"]
     x, h = f["position"][:, 0], f["flow_depth"]
-    t = v5_run.last.time
     left = (x > -3.0) & (x < -1.8)
     right = (x > 0.0) & (x < 4.0)
     assert abs(np.median(h[left]) - RIEMANN_41["h_star_L"]) < 2e-3

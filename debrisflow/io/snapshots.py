@@ -331,4 +331,4 @@ def _fsync(path: Path) -> None:
 
 # The reader lives in debrisflow.io.results; re-exported here so that the whole
 # file interface is importable from this module.
-from debrisflow.io.results import Results, SnapshotReader, open_results  # noqa: E402
+from debrisflow.io.results import Results, SnapshotReader, open_results  # noqa: E402, F401

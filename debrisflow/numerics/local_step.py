@@ -29,7 +29,6 @@ accelerations held constant over the step:
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from ..physics.drag import drag_coefficient

@@ -22,8 +22,10 @@ up to 1/2 rho_m g_n h^2. Discretised as
     own phase:  -sum_J V_J [p_I/(Om_I h_I^2) gradW(l_I) + p_J/(Om_J h_J^2) gradW(l_J) + Pi_IJ gradW_bar]
     cross:      -kappa g_n sum_K V_K gradW(r_IK, (l_I + l_K)/2),   kappa = r (solid), 1 (fluid)
 the own-phase sum conserves each phase's momentum and the cross sums cancel
-pair by pair (rho_s V_I r = rho_w V_I), so the mixture momentum is conserved
-exactly, as the mixture equation is conservative. Pi_IJ is Monaghan's
+pair by pair (rho_s V_I r = rho_w V_I), so the pressure forces conserve the
+mixture momentum exactly, as the mixture equation is conservative (the drag
+step, done per particle with the other phase interpolated, keeps it only to
+the interpolation error: tests/test_verification_two_phase.py, V4). Pi_IJ is Monaghan's
 artificial viscosity (shock capturing) with h_bar the mean phase height.
 The buoyancy part (1 - r) h_w / h_s of p_s / h_s^2 grows without bound as the
 solid fraction goes to zero; h_w is capped at h_s (1 - f_min) / f_min there.
@@ -35,11 +37,6 @@ import numpy as np
 from numba import njit, prange
 
 from .kernels import kernel_all, kernel_w
-
-# status flags returned by the kernels (checked in Python after the loop)
-FLAG_OK = 0
-FLAG_SUPPORT = 1  # a smoothing length outgrew the neighbour cell
-
 
 @njit(cache=True, inline="always")
 def _own_sums(i, li, pos, V, offs, nbr, kernel, dim):
