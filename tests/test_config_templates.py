@@ -75,5 +75,12 @@ def test_installed_package_without_cases_lists_the_template(tmp_path):
 
 
 def test_repository_cases_are_valid():
-    for c in templates.list_shipped_cases():
-        load_case(c.path)  # raises CaseError with the reason
+    """Every shipped case (and the template) validates; load_case raises
+    CaseError with the reason otherwise."""
+    import pathlib
+
+    shipped = templates.list_shipped_cases(pathlib.Path(__file__).resolve().parents[1] / "cases")
+    assert len(shipped) > 10  # the template, cases/paper and cases/verification
+    for c in shipped:
+        loaded = load_case(c.path)
+        assert loaded.case.title, c.name
