@@ -143,7 +143,8 @@ class Engine:
                 offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o])
                 a.cross = (offs, nbr)
                 la, hb, lb = self._ext(a.l, a.parent), self._ext(b.h, b.parent), self._ext(b.l, b.parent)
-                sph.cross_interpolate(a.pos, la, a.n, b.pos, b.V, lb, offs, nbr, s.kernel, s.dim, a.h_oth, grad[k])
+                sph.cross_interpolate(a.pos, la, a.n, b.pos, b.V, hb, lb, offs, nbr, s.kernel, s.dim,
+                                      s.consistent_cross, a.h_oth, grad[k])
                 sph.interp_velocity(a.pos, la, a.n, b.pos, b.V, hb, lb, b.vel, offs, nbr, s.kernel, s.dim, a.v_oth)
         # pressures and accelerations
         for k in self.names:

@@ -55,6 +55,7 @@ class Setup:
     alpha: float
     beta: float
     min_solid_fraction: float
+    consistent_cross: bool
     dx: float
     # bed: normal and tangential gravity (uniform for flat beds and planes)
     g_n: float
@@ -294,7 +295,9 @@ def lower(case: S.Case) -> Setup:
     return Setup(
         dim=d, g=g, kernel=KERNEL_IDS[num.kernel], eta=eta, growth=num.max_smoothing_growth,
         grad_h=num.grad_h, integrator=num.integrator, cfl=num.cfl, dt_max=num.dt_max, dt_min=num.dt_min,
-        alpha=alpha, beta=beta, min_solid_fraction=num.min_solid_fraction, dx=dx,
+        alpha=alpha, beta=beta, min_solid_fraction=num.min_solid_fraction,
+        consistent_cross=(num.cross_gradient == "consistent"
+                          or (num.cross_gradient == "auto" and drag_law == D.DRAG_NONE)), dx=dx,
         g_n=g_n, g_t=g_t, slope_angle=th, slope_dir=sdir,
         drag_law=drag_law, drag_p=drag_p, solid_law=s_law, tan_phi=tan_phi, xi=xi, stress_mode=stress,
         fluid_law=w_law, n_manning=n_man, walls_1d=walls_1d, walls_2d=walls_2d, wall_corners=wall_corners,

@@ -163,6 +163,10 @@ def _two_phase_case(mode, end):
     if mode == "box_drag":
         case["drag"] = dict(law="anderson", terminal_velocity=1e-3, exponent=1.0)
         case["phases"]["solid"]["basal"] = dict(law="coulomb", friction_angle_deg=20.0)
+    if mode == "free":
+        case["numerics"]["cross_gradient"] = "conservative"
+    if mode == "free_consistent":
+        case["numerics"]["cross_gradient"] = "consistent"
     if mode == "fluid_only":
         case["phases"] = dict(fluid=dict(density=RHO_W))
         for reg in case["initial"]:
@@ -197,8 +201,9 @@ def test_v9_2d_momentum_free_spreading(mode):
     M sqrt(g h_max) (M the total mass), asserted 1e-13. With two phases the
     cross terms -kappa g_n grad h_other exchange momentum between the phases
     (buoyancy: each phase's momentum reaches 1.9% of the scale, equal and
-    opposite) and cancel pair by pair in the mixture, whose momentum stays at
-    round-off: measured 1.5e-16, asserted 1e-13."""
+    opposite) and, in their conservative form (numerics.cross_gradient), cancel
+    pair by pair in the mixture, whose momentum stays at round-off: measured
+    1.5e-16, asserted 1e-13."""
     run = run_dict(_two_phase_case(mode, 0.3))
     assert run.stats.status == "complete"
     rho = {"solid": RHO_S, "fluid": RHO_W}
@@ -212,6 +217,19 @@ def test_v9_2d_momentum_free_spreading(mode):
             exchanged = max(exchanged, np.abs(P["solid"]).max() / scale)
     if mode == "free":
         assert exchanged > 1e-3  # the test is not trivial: the phases do exchange momentum
+
+
+def test_v9_2d_momentum_consistent_cross_gradient():
+    """The same free spreading with the consistent cross gradient (the default
+    without drag): no longer pairwise antisymmetric, the mixture momentum drifts
+    by the lattice error of the kernel-gradient sums only: measured 2.1e-3 of
+    the scale after 0.3 s, asserted 5e-3."""
+    run = run_dict(_two_phase_case("free_consistent", 0.3))
+    rho = {"solid": RHO_S, "fluid": RHO_W}
+    first = run.snapshots[0].phases
+    scale = sum(rho[k] * p["volume"].sum() for k, p in first.items()) * math.sqrt(G * 1.38)
+    drift = max(np.abs(sum(_momenta(s, rho).values())).max() for s in run.snapshots[1:]) / scale
+    assert drift <= 5e-3
 
 
 # ------------------------------------------------- V1 in a channel (2D)

@@ -63,6 +63,21 @@ def test_runout_without_drag(name, reference):
     assert fluid > solid + 20.0, (fluid, solid)
 
 
+def test_water_drains_smoothly_through_still_grains():
+    """tan(phi) = 19 without drag: the water sliding through the still grain
+    column must not feel the grains' lattice. With the conservative cross
+    gradient the depth rippled at the lattice period (rms of the second
+    difference 0.023 m at 3 s); the consistent one (the default without drag)
+    gives 0.0005 m. Asserted below 0.003 m at every snapshot."""
+    run = _run("dambreak_4_2_high_friction")
+    for snap in run.snapshots[1:]:
+        f = snap.phases["fluid"]
+        x = f["position"][:, 0]
+        inside = (x > -8.0) & (x < -2.0)
+        h = f["height"][inside][np.argsort(x[inside])]
+        assert np.sqrt(np.mean(np.diff(h, 2) ** 2)) < 3e-3, snap.time
+
+
 def test_high_friction_solid_stays_water_leaves():
     """tan(phi) = 19 without drag: the solid stays within 3 m of the gate while
     the water drains out of it and runs away."""

@@ -344,6 +344,14 @@ class Numerics(Strict):
     viscosity: Viscosity = Field(
         default_factory=MonaghanViscosity, description="Shock capturing: monaghan (alpha, beta) | none. Default monaghan, alpha 0.5, beta 1."
     )
+    cross_gradient: Literal["auto", "conservative", "consistent"] = Field(
+        "auto",
+        description="Gradient of the other phase's height in the momentum equations: 'conservative' "
+        "(sum_K V_K gradW: pair by pair antisymmetric, the mixture momentum exact), 'consistent' "
+        "(minus h_b sum_K V_K/h_K gradW: exact for a uniform other phase, so a phase sliding through a "
+        "still one feels no lattice ripple), or 'auto': conservative with drag (the phases move together), "
+        "consistent without. Default auto.",
+    )
     min_solid_fraction: float = Field(
         0.05,
         gt=0.0,

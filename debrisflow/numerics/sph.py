@@ -100,13 +100,17 @@ def summation_heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, e
 
 
 @njit(cache=True, parallel=True)
-def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, l_b, offs, nbr, kernel, dim, h_out, grad_out):
+def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, offs, nbr, kernel, dim, consistent, h_out, grad_out):
     """The other phase's height and its gradient at the particles of phase a:
 
     h_b(x_I)      = sum_K V_K W(r_IK, l_IK)          (m)
     grad h_b(x_I) = sum_K V_K gradW(r_IK, l_IK)      (-)
     with the symmetric l_IK = (l_I + l_K) / 2, so that the cross forces of
-    the momentum equations cancel pair by pair.
+    the momentum equations cancel pair by pair. With ``consistent`` the
+    gradient of a constant is subtracted, grad h_b - h_b(x_I) sum_K (V_K/h_K)
+    gradW: exact for a uniform h_b, so a phase sliding through a still lattice
+    of the other feels no ripple at the lattice period, but no longer pairwise
+    antisymmetric (numerics.cross_gradient chooses).
     """
     for i in prange(nreal_a):
         xi = pos_a[i, 0]
@@ -114,6 +118,8 @@ def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, l_b, offs, nbr, kernel, d
         hs = 0.0
         gx = 0.0
         gy = 0.0
+        ox = 0.0
+        oy = 0.0
         for m in range(offs[i], offs[i + 1]):
             k = nbr[m]
             dx = xi - pos_b[k, 0]
@@ -122,7 +128,12 @@ def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, l_b, offs, nbr, kernel, d
             hs += V_b[k] * w
             gx += V_b[k] * F * dx
             gy += V_b[k] * F * dy
+            ox += V_b[k] / h_b[k] * F * dx
+            oy += V_b[k] / h_b[k] * F * dy
         h_out[i] = hs
+        if consistent:
+            gx -= hs * ox
+            gy -= hs * oy
         grad_out[i, 0] = gx
         grad_out[i, 1] = gy
 
