@@ -22,8 +22,6 @@ from .numerics.kernels import KERNEL_IDS, lattice_volume_factor
 from .physics import drag as D
 from .physics import friction as Fr
 
-INTEGRATORS = ("euler", "ssprk2", "ssprk3", "rk4")
-
 
 @dataclass
 class PhaseSetup:
