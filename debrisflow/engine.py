@@ -68,6 +68,8 @@ class PhaseEval:
     vmap: np.ndarray  # ghost velocity maps (K x 2 x 2)
     own: tuple  # (offs, nbr): neighbours in this phase's rows
     cross: Optional[tuple] = None  # (offs, nbr): neighbours in the other phase's rows
+    l_all: Optional[np.ndarray] = None  # l and h extended to the ghost rows
+    h_all: Optional[np.ndarray] = None
 
 
 class Engine:
@@ -131,7 +133,8 @@ class Engine:
                                              s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om)
                 v_all = np.vstack([vel[k], mirror_velocity(vel[k], gn, par)]) if par.size else vel[k]
                 ev[k] = PhaseEval(P, v_all, V, l, h, om, np.zeros(n), np.zeros((n, 2)), np.empty(n),
-                                  np.empty((n, 2)), n, par, gn, (offs, nbr))
+                                  np.empty((n, 2)), n, par, gn, (offs, nbr), None,
+                                  self._ext(l, par), self._ext(h, par))
             if bad == 0:
                 break
             margin *= 1.5
@@ -142,10 +145,10 @@ class Engine:
                 a, b = ev[k], ev[o]
                 offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o])
                 a.cross = (offs, nbr)
-                la, hb, lb = self._ext(a.l, a.parent), self._ext(b.h, b.parent), self._ext(b.l, b.parent)
-                sph.cross_interpolate(a.pos, la, a.n, b.pos, b.V, hb, lb, offs, nbr, s.kernel, s.dim,
+                sph.cross_interpolate(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, offs, nbr, s.kernel, s.dim,
                                       s.consistent_cross, a.h_oth, grad[k])
-                sph.interp_velocity(a.pos, la, a.n, b.pos, b.V, hb, lb, b.vel, offs, nbr, s.kernel, s.dim, a.v_oth)
+                sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, offs, nbr,
+                                    s.kernel, s.dim, a.v_oth)
         # pressures and accelerations
         for k in self.names:
             e = ev[k]
@@ -164,7 +167,7 @@ class Engine:
             kappa_g = g_n * kappa if self.two else np.zeros(e.n)
             par = e.parent
             offs, nbr = e.own
-            sph.momentum_rhs(e.pos, e.vel, e.V, self._ext(e.h, par), self._ext(e.l, par), self._ext(e.om, par),
+            sph.momentum_rhs(e.pos, e.vel, e.V, e.h_all, e.l_all, self._ext(e.om, par),
                              self._ext(p, par), self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim,
                              s.alpha, s.beta, kappa_g, grad[k], self._g_t[k], e.acc)
         return ev
@@ -190,7 +193,7 @@ class Engine:
         a, b = self.a_tab, self.b_tab
         ns = len(b)
         kx = {k: [self.vel[k]] for k in self.names}
-        kv = {k: [ev1[k].acc.copy()] for k in self.names}
+        kv = {k: [ev1[k].acc] for k in self.names}  # each evaluation allocates its own acc
         for st in range(1, ns):
             ps, vs = {}, {}
             for k in self.names:
@@ -199,7 +202,7 @@ class Engine:
             evs = self.evaluate(ps, vs)
             for k in self.names:
                 kx[k].append(vs[k])
-                kv[k].append(evs[k].acc.copy())
+                kv[k].append(evs[k].acc)
         pos_new, vel_new = {}, {}
         for k in self.names:
             pos_new[k] = self.pos[k] + dt * sum(b[j] * kx[k][j] for j in range(ns))
@@ -235,8 +238,8 @@ class Engine:
                 b = ev1[o]
                 offs, nbr = e.cross[0], e.cross[1]
                 vs_all = np.vstack([vel_star[o], mirror_velocity(vel_star[o], b.vmap, b.parent)]) if b.parent.size else vel_star[o]
-                sph.interp_velocity(e.pos, self._ext(e.l, e.parent), e.n, b.pos, b.V, self._ext(b.h, b.parent),
-                                     self._ext(b.l, b.parent), vs_all, offs, nbr, s.kernel, s.dim, v_oth_s)
+                sph.interp_velocity(e.pos, e.l_all, e.n, b.pos, b.V, b.h_all, b.l_all, vs_all, offs, nbr,
+                                    s.kernel, s.dim, v_oth_s)
             res = np.empty_like(vel_star[k])
             local_update(k == "solid", e.n, e.h, e.h_oth, self._g_n[k], self.vel[k], vel_star[k], v_oth_n, v_oth_s,
                          dt, self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.g, s.drag_law, s.drag_p[0],
@@ -384,7 +387,7 @@ def _run(setup: Setup, observers) -> RunStats:
             if eng.t >= next_mon - eps_t or eng.t >= setup.t_end - eps_t:
                 emit("on_monitor", eng.monitor(ev, dt))
                 next_mon = eng.t + setup.monitor_interval
-            ke = eng.kinetic_energy()
+            ke = eng.kinetic_energy() if setup.stop_ke_fraction > 0 else 0.0
             ke_peak = max(ke_peak, ke)
             if eng.t >= setup.t_end - eps_t:
                 stats.status = "complete"
