@@ -102,7 +102,11 @@ class Engine:
         self._g_n = {k: np.full(p.n, setup.g_n) for k, p in setup.phases.items()}
 
     # ------------------------------------------------------------ evaluation
-    def evaluate(self, pos: Dict[str, np.ndarray], vel: Dict[str, np.ndarray]) -> Dict[str, PhaseEval]:
+    def evaluate(self, pos: Dict[str, np.ndarray], vel: Dict[str, np.ndarray],
+                 step_start: bool = True) -> Dict[str, PhaseEval]:
+        """The right-hand side at (pos, vel). ``step_start``: also interpolate
+        the other phase's velocity, which only the local step at the start of
+        a step uses (the later Runge-Kutta stages skip it)."""
         s = self.s
         ev: Dict[str, PhaseEval] = {}
         margin = CELL_MARGIN
@@ -147,8 +151,9 @@ class Engine:
                 a.cross = (offs, nbr)
                 sph.cross_interpolate(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, offs, nbr, s.kernel, s.dim,
                                       s.consistent_cross, a.h_oth, grad[k])
-                sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, offs, nbr,
-                                    s.kernel, s.dim, a.v_oth)
+                if step_start and self.local:
+                    sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, offs, nbr,
+                                        s.kernel, s.dim, a.v_oth)
         # pressures and accelerations
         for k in self.names:
             e = ev[k]
@@ -199,7 +204,7 @@ class Engine:
             for k in self.names:
                 ps[k] = self.pos[k] + dt * sum(a[st, j] * kx[k][j] for j in range(st) if a[st, j] != 0.0)
                 vs[k] = self.vel[k] + dt * sum(a[st, j] * kv[k][j] for j in range(st) if a[st, j] != 0.0)
-            evs = self.evaluate(ps, vs)
+            evs = self.evaluate(ps, vs, step_start=False)
             for k in self.names:
                 kx[k].append(vs[k])
                 kv[k].append(evs[k].acc)

@@ -42,8 +42,8 @@ def test_non_finite_state_stops_the_run(tmp_path, monkeypatch):
     real = engine.Engine.evaluate
     calls = {"n": 0}
 
-    def poisoned(self, pos, vel):
-        ev = real(self, pos, vel)
+    def poisoned(self, pos, vel, **kw):
+        ev = real(self, pos, vel, **kw)
         calls["n"] += 1
         if calls["n"] >= 5:
             ev["solid"].acc[3, 0] = np.nan
