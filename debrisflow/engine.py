@@ -136,9 +136,10 @@ class Engine:
                 bad += sph.summation_heights(P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, n, offs, nbr, s.kernel,
                                              s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om)
                 v_all = np.vstack([vel[k], mirror_velocity(vel[k], gn, par)]) if par.size else vel[k]
-                ev[k] = PhaseEval(P, v_all, V, l, h, om, np.zeros(n), np.zeros((n, 2)), np.empty(n),
+                l_now = l.copy()  # self.l[k] is updated in place by the next evaluation's Newton
+                ev[k] = PhaseEval(P, v_all, V, l_now, h, om, np.zeros(n), np.zeros((n, 2)), np.empty(n),
                                   np.empty((n, 2)), n, par, gn, (offs, nbr), None,
-                                  self._ext(l, par), self._ext(h, par))
+                                  self._ext(l_now, par), self._ext(h, par))
             if bad == 0:
                 break
             margin *= 1.5
