@@ -210,7 +210,14 @@ def run_case(loaded: LoadedCase, output: Optional[PathLike] = None, progress: bo
 
     case = loaded.case
     out = _output_dir(loaded, output)
-    setup = lower(case)
+    from debrisflow.terrain import TerrainError
+
+    try:
+        setup = lower(case, loaded.directory)
+    except TerrainError as exc:  # a DTM or raster the case names cannot be used: one message
+        raise CaseError(f"{loaded.path}: {exc}") from None
+    for w in setup.warnings:
+        log.warning("%s: %s", loaded.path, w)
     return _run(loaded, out, setup, progress)
 
 

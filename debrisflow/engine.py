@@ -36,6 +36,7 @@ from .numerics.kernels import SUPPORT
 from .numerics.local_step import local_update
 from .numerics.neighbours import build_grid, grid_frame, neighbour_list
 from .numerics.splitting import split
+from .numerics.surface import surface_speed, surface_terms
 from .numerics.walls import enforce, make_ghosts, mirror_velocity
 from .records import MonitorRow, RunStats, Snapshot
 from .setup import Setup
@@ -70,6 +71,23 @@ class PhaseEval:
     cross: Optional[tuple] = None  # (offs, nbr): neighbours in the other phase's rows
     l_all: Optional[np.ndarray] = None  # l and h extended to the ghost rows
     h_all: Optional[np.ndarray] = None
+    geo: Optional["Geometry"] = None  # the bed under the real particles
+
+
+@dataclass
+class Geometry:
+    """The bed under each real particle at one evaluation (numerics/surface.py):
+    g_n bed-normal gravity (friction), g_p = g_n cos (pressure, multiplies the
+    summation height), g_t driving gravity (N x 2), and on a DTM the inverse
+    metric (N x 3), cos(theta), grad Z (N x 2) and Z."""
+
+    gn: np.ndarray
+    gp: np.ndarray
+    gt: np.ndarray
+    ginv: np.ndarray
+    cos: np.ndarray
+    slope: np.ndarray
+    z: Optional[np.ndarray] = None
 
 
 class Engine:
@@ -100,6 +118,26 @@ class Engine:
         self.local = (self.two and setup.drag_law != 0) or setup.solid_law != 0 or setup.fluid_law != 0
         self._g_t = {k: np.broadcast_to(setup.g_t, (p.n, 2)).copy() for k, p in setup.phases.items()}
         self._g_n = {k: np.full(p.n, setup.g_n) for k, p in setup.phases.items()}
+        self.terrain = setup.terrain  # a TerrainWindow on a DTM bed, else None
+        self.removed: Dict[str, int] = {}
+        self.removed_volume: Dict[str, float] = {}
+        self.metric = self.terrain is not None
+        self._no_metric = np.zeros((1, 3))
+
+    def geometry(self, k: str, pos: np.ndarray, vel: np.ndarray) -> Geometry:
+        """The bed under the particles of phase k at (pos, vel)."""
+        n = pos.shape[0]
+        if not self.metric:
+            g = self._g_n[k]
+            return Geometry(g, g, self._g_t[k], self._no_metric, np.ones(n), np.zeros((n, 2)))
+        b = self.terrain.sample(pos[:, 0], pos[:, 1])
+        # outside the DTM (a particle about to be removed): a flat bed there
+        zx, zy = np.nan_to_num(b["zx"]), np.nan_to_num(b["zy"])
+        cos, gn, gp = np.empty(n), np.empty(n), np.empty(n)
+        gt, ginv = np.empty((n, 2)), np.empty((n, 3))
+        surface_terms(zx, zy, np.nan_to_num(b["zxx"]), np.nan_to_num(b["zxy"]), np.nan_to_num(b["zyy"]),
+                      vel, n, self.s.g, self.s.curvature, cos, gn, gp, gt, ginv)
+        return Geometry(gn, gp, gt, ginv, cos, np.column_stack([zx, zy]), b["z"])
 
     # ------------------------------------------------------------ evaluation
     def evaluate(self, pos: Dict[str, np.ndarray], vel: Dict[str, np.ndarray],
@@ -139,7 +177,7 @@ class Engine:
                 l_now = l.copy()  # self.l[k] is updated in place by the next evaluation's Newton
                 ev[k] = PhaseEval(P, v_all, V, l_now, h, om, np.zeros(n), np.zeros((n, 2)), np.empty(n),
                                   np.empty((n, 2)), n, par, gn, (offs, nbr), None,
-                                  self._ext(l_now, par), self._ext(h, par))
+                                  self._ext(l_now, par), self._ext(h, par), self.geometry(k, pos[k], vel[k]))
             if bad == 0:
                 break
             margin *= 1.5
@@ -158,7 +196,7 @@ class Engine:
         # pressures and accelerations
         for k in self.names:
             e = ev[k]
-            g_n = self._g_n[k]
+            g_n = e.geo.gp
             if k == "solid":
                 hw = e.h_oth
                 if self.two:
@@ -175,7 +213,7 @@ class Engine:
             offs, nbr = e.own
             sph.momentum_rhs(e.pos, e.vel, e.V, e.h_all, e.l_all, self._ext(e.om, par),
                              self._ext(p, par), self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim,
-                             s.alpha, s.beta, kappa_g, grad[k], self._g_t[k], e.acc)
+                             s.alpha, s.beta, kappa_g, grad[k], e.geo.gt, self.metric, e.geo.ginv, e.acc)
         return ev
 
     def _neighbours(self, key, qpos, qrad, nq, spos, grid):
@@ -247,9 +285,10 @@ class Engine:
                 sph.interp_velocity(e.pos, e.l_all, e.n, b.pos, b.V, b.h_all, b.l_all, vs_all, offs, nbr,
                                     s.kernel, s.dim, v_oth_s)
             res = np.empty_like(vel_star[k])
-            local_update(k == "solid", e.n, e.h, e.h_oth, self._g_n[k], self.vel[k], vel_star[k], v_oth_n, v_oth_s,
+            local_update(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, self.vel[k], vel_star[k], v_oth_n, v_oth_s,
                          dt, self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.g, s.drag_law, s.drag_p[0],
-                         s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law, s.n_manning, res)
+                         s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law, s.n_manning,
+                         self.metric, e.geo.slope, e.geo.cos, res)
             out[k] = res
         return out
 
@@ -291,17 +330,21 @@ class Engine:
             h_tot = e.h + e.h_oth
             own_w = e.h if k == "fluid" else e.h_oth
             por = np.divide(own_w, h_tot, out=np.zeros_like(h_tot), where=h_tot > 0)
+            cos = e.geo.cos  # on a DTM: summation heights are vertical, reported normal to the bed
             phases[k] = {
                 "position": s.to_map(self.pos[k])[:, :d].copy(),
                 "velocity": self._map_vel(self.vel[k])[:, :d].copy(),
-                "height": e.h.copy(),
-                "flow_depth": h_tot,
+                "height": e.h * cos,
+                "flow_depth": h_tot * cos,
                 "porosity": por,
                 "volume": self.V[k].copy(),
                 "smoothing_length": self.l[k].copy(),
             }
             if s.slope_angle != 0.0:
                 phases[k]["surface_position"] = self.pos[k][:, :d].copy()
+            if self.metric:
+                phases[k]["elevation"] = e.geo.z.copy()
+                phases[k]["speed"] = self.speed(k)
         return Snapshot(self.t, phases)
 
     def _map_vel(self, v):
@@ -310,11 +353,54 @@ class Engine:
             return v
         return self.s.to_map(v)
 
+    def speed(self, k: str, geo: Optional[Geometry] = None) -> np.ndarray:
+        """Speed of the particles of phase k along the bed surface (m/s)."""
+        v = self.vel[k]
+        if not self.metric:
+            return np.sqrt((v * v).sum(axis=1))
+        if geo is None:
+            b = self.terrain.sample(self.pos[k][:, 0], self.pos[k][:, 1])
+            zx, zy = np.nan_to_num(b["zx"]), np.nan_to_num(b["zy"])
+        else:
+            zx, zy = geo.slope[:, 0].copy(), geo.slope[:, 1].copy()
+        out = np.empty(v.shape[0])
+        surface_speed(v, zx, zy, v.shape[0], out)
+        return out
+
     def max_speed(self) -> float:
+        if self.metric:
+            return max(float(self.speed(k).max(initial=0.0)) for k in self.names)
         return max(diag.max_speed(self.vel[k]) for k in self.names)
 
     def kinetic_energy(self) -> float:
+        if self.metric:
+            return sum(0.5 * self.rho[k] * float((self.V[k] * self.speed(k) ** 2).sum()) for k in self.names)
         return sum(diag.kinetic_energy(self.vel[k], self.V[k], self.rho[k]) for k in self.names)
+
+    # ------------------------------------------------------------ DTM bookkeeping
+    def follow_terrain(self) -> Optional[tuple]:
+        """Grow the DTM window if the flow nears its edge, then remove the
+        particles that left the DTM or reached NODATA (counted and their
+        volume kept in ``removed`` / ``removed_volume``). Returns the window
+        shift (rows, cols) if it grew, else None."""
+        if not self.metric:
+            return None
+        allp = np.vstack([self.pos[k] for k in self.names])
+        shift = self.terrain.ensure(allp[:, 0].min(), allp[:, 0].max(), allp[:, 1].min(), allp[:, 1].max())
+        for k in self.names:
+            inside = self.terrain.sample(self.pos[k][:, 0], self.pos[k][:, 1])["inside"]
+            if inside.all():
+                continue
+            out = ~inside
+            self.removed[k] = self.removed.get(k, 0) + int(out.sum())
+            self.removed_volume[k] = self.removed_volume.get(k, 0.0) + float(self.V[k][out].sum())
+            for name in ("pos", "vel", "V", "l", "l0", "l_cap", "_g_t", "_g_n"):
+                d = getattr(self, name)
+                d[k] = np.ascontiguousarray(d[k][inside])
+        if any(self.V[k].size == 0 for k in self.names):
+            gone = [k for k in self.names if self.V[k].size == 0]
+            raise RunFailed(f"every {', '.join(gone)} particle left the DTM (or reached NODATA) by t = {self.t:.6g} s")
+        return shift
 
     def monitor(self, ev, dt) -> MonitorRow:
         s = self.s
@@ -322,6 +408,16 @@ class Engine:
         for k in self.names:
             e = ev[k]
             mp = s.to_map(self.pos[k])[:, : s.dim]
+            if self.metric:  # distance travelled from the highest release point, horizontally
+                dist = np.hypot(mp[:, 0] - s.release_top[0], mp[:, 1] - s.release_top[1])
+                wet = e.h * e.geo.cos >= s.front_threshold
+                rear, front = ((float(dist[wet].min()), float(dist[wet].max())) if wet.any()
+                               else (float("nan"), float("nan")))
+                sp = self.speed(k, e.geo)
+                ph[k] = {"front": front, "rear": rear, "max_speed": float(sp.max(initial=0.0)),
+                         "volume": float(self.V[k].sum()),
+                         "kinetic_energy": 0.5 * self.rho[k] * float((self.V[k] * sp * sp).sum())}
+                continue
             rear, front = diag.fronts(mp, e.h, self.V[k], s.runout_direction[: s.dim], s.front_threshold)
             ph[k] = {"front": front, "rear": rear, "max_speed": diag.max_speed(self.vel[k]),
                      "volume": float(self.V[k].sum()),
@@ -423,6 +519,7 @@ def _run(setup: Setup, observers) -> RunStats:
             elif eng.t + 1.5 * dt > target:
                 dt = 0.5 * (target - eng.t)
             eng.advance(ev, dt)
+            eng.follow_terrain()
             stats.dt_min = min(stats.dt_min, dt)
             stats.dt_max = max(stats.dt_max, dt)
             emit("on_progress", eng.t, setup.t_end, dt, eng.step, sum(eng.V[k].size for k in eng.names))
@@ -435,7 +532,11 @@ def _run(setup: Setup, observers) -> RunStats:
     stats.end_time = eng.t
     stats.steps = eng.step
     stats.wall_time = _time.perf_counter() - t0
-    stats.removed = {k: 0 for k in eng.names}
+    stats.removed = {k: eng.removed.get(k, 0) for k in eng.names}
+    stats.removed_volume = {k: eng.removed_volume.get(k, 0.0) for k in eng.names}
+    if any(stats.removed.values()):
+        stats.message = (stats.message + "; " if stats.message else "") + "left the DTM or reached NODATA: " + ", ".join(
+            f"{stats.removed[k]} {k} particles ({stats.removed_volume[k]:.4g} m^3)" for k in eng.names if stats.removed[k])
     if stats.splits:
         stats.message = (stats.message + "; " if stats.message else "") + "split " + ", ".join(
             f"{m} {k} particles" for k, m in stats.splits.items())

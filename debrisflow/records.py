@@ -62,7 +62,9 @@ class RunStats:
     dt_max: float = 0.0
     wall_time: float = 0.0
     particles: Dict[str, int] = field(default_factory=dict)
-    removed: Dict[str, int] = field(default_factory=dict)
+    removed: Dict[str, int] = field(default_factory=dict)  # particles that left the DTM / reached NODATA
+    removed_volume: Dict[str, float] = field(default_factory=dict)  # their volume (m^3)
+    eroded_volume: Dict[str, float] = field(default_factory=dict)  # bed entrained into each phase (m^3)
     splits: Dict[str, int] = field(default_factory=dict)  # particles split into 7 (2D stretched fronts)
 
     def as_dict(self) -> dict:
@@ -76,6 +78,8 @@ class RunStats:
             "wall_time": self.wall_time,
             "particles": dict(self.particles),
             "removed": dict(self.removed),
+            "removed_volume": dict(self.removed_volume),
+            "eroded_volume": dict(self.eroded_volume),
             "splits": dict(self.splits),
         }
 

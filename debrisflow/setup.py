@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict
+from typing import Dict, List, Optional
 
 import numpy as np
 
@@ -30,7 +30,8 @@ class PhaseSetup:
     pos: np.ndarray  # N x 2 (case / slope coordinates; y = 0 in 1D)
     vel: np.ndarray  # N x 2
     V: np.ndarray  # N, constant volume (m^3 in 2D, m^2 in 1D)
-    h0: np.ndarray  # N, intended initial height (m)
+    h0: np.ndarray  # N, intended initial height (m; on a DTM the vertical thickness)
+    z0: Optional[np.ndarray] = None  # N, bed elevation under each particle at t = 0 (DTM beds)
 
     @property
     def n(self) -> int:
@@ -91,6 +92,13 @@ class Setup:
     split_min_h: float
     split_max_factor: float
     phases: Dict[str, PhaseSetup] = field(default_factory=dict)
+    # DTM bed (terrain_setup.py): the window of the DTM in memory, else None
+    terrain: Optional[object] = None
+    curvature: bool = True
+    release_top: Optional[np.ndarray] = None  # (x, y, z) of the highest initial particle (m)
+    erosion: Optional[object] = None  # erosion state on the DTM grid, None when off
+    rasters: bool = False
+    warnings: List[str] = field(default_factory=list)
 
     def to_map(self, pos: np.ndarray) -> np.ndarray:
         """Case (slope-aligned) coordinates -> map (horizontal) coordinates, N x 2.
@@ -205,8 +213,11 @@ def _snapshot_times(t: S.Time) -> np.ndarray:
     return np.asarray(ts)
 
 
-def lower(case: S.Case) -> Setup:
-    """Validated case -> :class:`Setup` (arrays and floats)."""
+def lower(case: S.Case, base_dir=".") -> Setup:
+    """Validated case -> :class:`Setup` (arrays and floats). ``base_dir``: the
+    case file's folder, against which the files a DTM case names are resolved."""
+    from pathlib import Path
+
     d = case.dimension
     num = case.numerics
     g = case.gravity
@@ -219,6 +230,15 @@ def lower(case: S.Case) -> Setup:
         th, sdir = 0.0, np.array([1.0, 0.0])
     g_n = g * math.cos(th)
     g_t = g * math.sin(th) * sdir
+    window, warnings = None, []
+    if isinstance(case.bed, S.DtmBed):  # per-particle geometry in the engine (numerics/surface.py)
+        from . import terrain_setup as TS
+
+        window = TS.open_terrain(case.bed, Path(base_dir))
+        if window.terrain is None:  # a large raster: read the window around the mass
+            boxes = np.array([TS.region_bbox(r, i, Path(base_dir)) for i, r in enumerate(case.initial)])
+            window.open(boxes[:, 0].min(), boxes[:, 1].max(), boxes[:, 2].min(), boxes[:, 3].max())
+        g_t = np.zeros(2)
 
     solid, fluid = case.phases.solid, case.phases.fluid
     # drag
@@ -245,19 +265,29 @@ def lower(case: S.Case) -> Setup:
     eta = num.eta(d)
     c = lattice_volume_factor(num.kernel, d, eta) if num.calibrate_volumes else 1.0
     acc = {"solid": [], "fluid": []}
-    for reg in case.initial:
-        pts, area, prof = seed_region(reg, dx)
-        hs, hw = reg.phase_heights()
-        for name, hv in (("solid", hs), ("fluid", hw)):
-            if hv <= 0.0:
+    for i, reg in enumerate(case.initial):
+        if window is not None:
+            pts, area, H_s, H_w, exact = TS.seed_dtm_region(reg, i, window, dx, Path(base_dir), warnings)
+            per_phase = {"solid": H_s, "fluid": H_w}
+        else:
+            pts, area, prof = seed_region(reg, dx)
+            hs, hw = reg.phase_heights()
+            per_phase, exact = {"solid": hs * prof, "fluid": hw * prof}, None
+        for ip, name in enumerate(("solid", "fluid")):
+            h = per_phase[name]
+            keep = h > 0.0
+            if not keep.any():
                 continue
-            vel = np.zeros((len(pts), 2))
+            vel = np.zeros((int(keep.sum()), 2))
             v0 = getattr(reg, f"{name}_velocity") or reg.velocity
             if v0 is not None:
                 vel[:, :d] = v0
-            h = hv * prof
-            keep = h > 0.0
-            acc[name].append((pts[keep], vel[keep], c * h[keep] * area[keep], h[keep]))
+            if exact is not None:  # a raster: the volumes add up to the raster's
+                V = h[keep] * area[keep]
+                V *= exact[ip] / V.sum()
+            else:
+                V = c * h[keep] * area[keep]
+            acc[name].append((pts[keep], vel, V, h[keep]))
     phases = {}
     for name, spec in (("solid", solid), ("fluid", fluid)):
         if spec is None or not acc[name]:
@@ -266,7 +296,8 @@ def lower(case: S.Case) -> Setup:
         vel = np.vstack([a[1] for a in acc[name]])
         V = np.concatenate([a[2] for a in acc[name]])
         h0 = np.concatenate([a[3] for a in acc[name]])
-        phases[name] = PhaseSetup(name, spec.density, np.ascontiguousarray(pos), np.ascontiguousarray(vel), V, h0)
+        z0 = window.sample(pos[:, 0], pos[:, 1])["z"] if window is not None else None
+        phases[name] = PhaseSetup(name, spec.density, np.ascontiguousarray(pos), np.ascontiguousarray(vel), V, h0, z0)
 
     walls_1d = np.array([w.x for w in case.walls if isinstance(w, S.PointWall)], dtype=float)
     segs = []
@@ -308,4 +339,7 @@ def lower(case: S.Case) -> Setup:
         split_enabled=num.splitting.enabled and d == 2,
         split_area=num.splitting.area_ratio * dx * dx, split_min_h=num.splitting.min_height,
         split_max_factor=num.splitting.max_particles_factor, phases=phases,
+        terrain=window, curvature=getattr(case.bed, "curvature", True),
+        release_top=TS.release_top(phases) if window is not None else None,
+        rasters=window is not None and out.rasters, warnings=warnings,
     )

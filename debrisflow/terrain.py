@@ -255,3 +255,125 @@ def inclined_plane(angle_deg: float, direction_deg: float = 0.0):
     t = math.tan(math.radians(angle_deg))
     a = math.radians(direction_deg)
     return lambda X, Y: -t * (X * math.cos(a) + Y * math.sin(a))
+
+
+# ------------------------------------------------------------------ windows of a large DTM
+class TerrainWindow:
+    """The part of a DTM held in memory, grown as the flow spreads.
+
+    A raster of at most ``full_read_cells`` cells (or a generated terrain) is
+    held whole. A larger one is read in a window: the bounding box of the
+    initial mass plus ``margin`` (m) on each side; when the flow's bounding
+    box comes within ``margin / 2`` of a side that is not the raster's own
+    edge, that side moves out by ``margin`` (re-read and derivatives
+    recomputed; a few reads per run). Cells of the window keep their indices
+    in the full raster: window cell (i, j) is raster cell (row0 + i, col0 + j).
+    Derivatives are computed on the window with ``PAD`` extra cells read on
+    each side (where the raster has them), so they equal the full-raster ones
+    everywhere the flow can be.
+    """
+
+    PAD = 2
+
+    def __init__(self, path=None, terrain: Optional[Terrain] = None, margin: float = 100.0,
+                 full_read_cells: int = 4_000_000):
+        if (path is None) == (terrain is None):
+            raise ValueError("TerrainWindow needs a path or a terrain")
+        self.margin = float(margin)
+        self.path = None if path is None else Path(path)
+        self.grows = 0
+        if terrain is not None:
+            self._whole(terrain)
+            return
+        import rasterio
+
+        probe = load_dtm(self.path, window=_rio_window(0, 0, 1, 1))  # all the checks, one cell read
+        with rasterio.open(self.path) as src:
+            self.full_shape = (src.height, src.width)
+        self.dx = probe.dx
+        self._x_origin = probe.x0  # centre of raster column 0
+        self._y_origin = probe.y0  # centre of raster row 0
+        self.crs = probe.crs
+        if self.full_shape[0] * self.full_shape[1] <= full_read_cells:
+            self._whole(load_dtm(self.path))
+        else:
+            self.terrain = None
+            self.row0 = self.col0 = 0
+
+    def _whole(self, terrain: Terrain):
+        self.terrain = terrain
+        self.full_shape = terrain.shape
+        self.dx = terrain.dx
+        self._x_origin, self._y_origin = terrain.x0, terrain.y0
+        self.crs = terrain.crs
+        self.row0 = self.col0 = 0
+        self.windowed = False
+
+    @property
+    def is_whole(self) -> bool:
+        return self.terrain is not None and self.terrain.shape == self.full_shape
+
+    def bounds(self) -> Tuple[float, float, float, float]:
+        """(x_min, x_max, y_min, y_max) of the full raster's cell centres (m)."""
+        ny, nx = self.full_shape
+        return (self._x_origin, self._x_origin + (nx - 1) * self.dx,
+                self._y_origin - (ny - 1) * self.dx, self._y_origin)
+
+    def _cells(self, xmin, xmax, ymin, ymax):
+        """Raster (row0, row1, col0, col1), end-exclusive, covering a box, clipped to the raster."""
+        ny, nx = self.full_shape
+        c0 = max(0, int(math.floor((xmin - self._x_origin) / self.dx)) - self.PAD)
+        c1 = min(nx, int(math.ceil((xmax - self._x_origin) / self.dx)) + 1 + self.PAD)
+        r0 = max(0, int(math.floor((self._y_origin - ymax) / self.dx)) - self.PAD)
+        r1 = min(ny, int(math.ceil((self._y_origin - ymin) / self.dx)) + 1 + self.PAD)
+        return r0, max(r1, r0 + 1), c0, max(c1, c0 + 1)
+
+    def open(self, xmin, xmax, ymin, ymax) -> None:
+        """Read the window around a box (the initial mass) plus the margin."""
+        if self.terrain is not None:
+            return
+        m = self.margin
+        self._read(*self._cells(xmin - m, xmax + m, ymin - m, ymax + m))
+
+    def _read(self, r0, r1, c0, c1):
+        self.terrain = load_dtm(self.path, window=_rio_window(r0, c0, r1 - r0, c1 - c0))
+        self.row0, self.col0 = r0, c0
+        self.windowed = True
+
+    def ensure(self, xmin, xmax, ymin, ymax) -> Optional[Tuple[int, int]]:
+        """Grow the window if the box (the flow's extent) comes within margin/2
+        of a side that can move; returns (rows, cols) by which the old window's
+        cell (0, 0) moved in the new one, or None if nothing changed."""
+        if self.is_whole:
+            return None
+        t = self.terrain
+        ny, nx = t.shape
+        fy, fx = self.full_shape
+        half, m = 0.5 * self.margin, self.margin
+        wx0, wy1 = t.x0, t.y0
+        wx1, wy0 = t.x0 + (nx - 1) * t.dx, t.y0 - (ny - 1) * t.dx
+        r0, r1, c0, c1 = self.row0, self.row0 + ny, self.col0, self.col0 + nx
+        grow = False
+        if xmin < wx0 + half and c0 > 0:
+            c0, grow = max(0, c0 - int(math.ceil(m / t.dx))), True
+        if xmax > wx1 - half and c1 < fx:
+            c1, grow = min(fx, c1 + int(math.ceil(m / t.dx))), True
+        if ymax > wy1 - half and r0 > 0:
+            r0, grow = max(0, r0 - int(math.ceil(m / t.dx))), True
+        if ymin < wy0 + half and r1 < fy:
+            r1, grow = min(fy, r1 + int(math.ceil(m / t.dx))), True
+        if not grow:
+            return None
+        shift = (self.row0 - r0, self.col0 - c0)
+        self._read(r0, r1, c0, c1)
+        self.grows += 1
+        return shift
+
+    def sample(self, x, y) -> dict:
+        return self.terrain.sample(x, y)
+
+
+def _rio_window(row, col, nrows, ncols):
+    from rasterio.windows import Window
+
+    return Window(col, row, ncols, nrows)

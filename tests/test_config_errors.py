@@ -78,7 +78,7 @@ def test_unknown_top_level_key(tmp_path):
     assert "unknown field 'gravty' at the top level" in msg
     assert "9.8" in msg  # the value given
     assert "did you mean 'gravity'?" in msg
-    assert "dimension, gravity, bed, phases, drag, initial, walls, numerics, time, output" in msg
+    assert "dimension, gravity, bed, phases, drag, initial, walls, erosion, numerics, time, output" in msg
 
 
 def test_unknown_nested_key(tmp_path):

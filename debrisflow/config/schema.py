@@ -10,7 +10,7 @@ turns a validated :class:`Case` into plain arrays and floats for the engine.
 from __future__ import annotations
 
 import math
-from typing import Annotated, List, Literal, Optional, Union
+from typing import Annotated, Dict, List, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -44,7 +44,52 @@ class InclinedPlaneBed(Strict):
     )
 
 
-Bed = Annotated[Union[HorizontalBed, InclinedPlaneBed], Field(discriminator="type")]
+class GeneratedTerrain(Strict):
+    name: str = Field(
+        description="A terrain the project generates (debrisflow.terrain_library.GENERATORS): e.g. "
+        "usgs_flume, sham_tseng_like, plane, plane_to_flat, bump_lake. Required."
+    )
+    cell_size: float = Field(gt=0.0, description="Cell size of the generated DTM (m), > 0. Required.")
+    parameters: Dict[str, Union[float, int, bool, str]] = Field(
+        default_factory=dict, description="Keyword parameters of the generator (see its docstring). Default none."
+    )
+
+
+class DtmBed(Strict):
+    type: Literal["dtm"] = Field(
+        description="A digital terrain model: the flow follows the surface z = Z(x, y) (2D only). Positions "
+        "are map coordinates in the DTM's CRS; heights are measured normal to the bed."
+    )
+    file: Optional[str] = Field(
+        None, description="Raster of elevations (m): any format rasterio reads (GeoTIFF, ESRI ASCII grid); "
+        "projected CRS in metres, square north-up cells, NODATA outside the domain. Path relative to the "
+        "case file. Give `file` or `generated`."
+    )
+    generated: Optional[GeneratedTerrain] = Field(
+        None, description="Build the DTM with a documented function instead of reading a file; it is "
+        "written as <output>/rasters/elevation.tif."
+    )
+    curvature: bool = Field(
+        True, description="Add the centripetal term v.K.v to the bed-normal gravity (MODEL.md section 3). "
+        "Default true."
+    )
+    window_margin: float = Field(
+        100.0, gt=0.0, description="Large DTMs are read in a window around the mass, this far beyond it (m), "
+        "grown when the flow comes within half of it of the window's edge. Default 100."
+    )
+    full_read_cells: int = Field(
+        4_000_000, ge=0, description="Read the whole DTM when it has at most this many cells (-), else "
+        "windows. Default 4,000,000."
+    )
+
+    @model_validator(mode="after")
+    def _source(self):
+        if (self.file is None) == (self.generated is None):
+            raise ValueError("give either 'file' (a raster) or 'generated' (a built-in terrain), not both or neither")
+        return self
+
+
+Bed = Annotated[Union[HorizontalBed, InclinedPlaneBed, DtmBed], Field(discriminator="type")]
 
 
 # ----------------------------------------------------------------------- phases
@@ -141,6 +186,39 @@ class AndersonDrag(Strict):
 Drag = Annotated[Union[NoDrag, DarcyDrag, AndersonDrag], Field(discriminator="law")]
 
 
+# --------------------------------------------------------------------- erosion
+class NoErosion(Strict):
+    law: Literal["none"] = Field("none", description="No erosion (costs nothing).")
+
+
+class GrowthRateErosion(Strict):
+    law: Literal["growth_rate"] = Field(
+        description="Hungr et al. (2005): entrainment rate e_R = E h |v| (m/s of bed), so that the flow "
+        "grows as dV/ds = E V along its path; limited by the erodible depth left; the entrained bed "
+        "(porosity `bed_porosity`) joins the phases at rest (paper eqs. 43, 53-55). DTM beds only."
+    )
+    growth_rate: float = Field(ge=0.0, description="E (1/m), >= 0. Required.")
+    erodible_depth: Optional[float] = Field(
+        None, ge=0.0, description="Uniform erodible depth, vertical (m). Give this or `erodible_depth_file`."
+    )
+    erodible_depth_file: Optional[str] = Field(
+        None, description="Raster of the erodible depth, vertical (m), path relative to the case file."
+    )
+    bed_porosity: float = Field(
+        0.4, ge=0.0, le=1.0, description="Porosity of the erodible bed (-): its fluid share. Default 0.4."
+    )
+    reproject: bool = Field(False, description="Reproject the depth raster if in another CRS. Default false.")
+
+    @model_validator(mode="after")
+    def _depth(self):
+        if (self.erodible_depth is None) == (self.erodible_depth_file is None):
+            raise ValueError("give either 'erodible_depth' (a number) or 'erodible_depth_file' (a raster)")
+        return self
+
+
+Erosion = Annotated[Union[NoErosion, GrowthRateErosion], Field(discriminator="law")]
+
+
 # ------------------------------------------------------------- initial regions
 class Interval(Strict):
     shape: Literal["interval"] = Field(description="1D interval [x_min, x_max] (m).")
@@ -186,7 +264,40 @@ class Disk(Strict):
     radius: float = Field(gt=0.0, description="Radius (m), > 0. Required.")
 
 
-Shape = Annotated[Union[Interval, Rectangle, Polygon, Disk], Field(discriminator="shape")]
+class RasterRegion(Strict):
+    shape: Literal["raster"] = Field(
+        description="Initial mass from rasters on a DTM bed: a mixture `thickness` raster (with the "
+        "region's `porosity` number or a `porosity_file`), or separate `h_s` and `h_w` rasters (m). A raster "
+        "on another grid is resampled to the DTM's with a warning; another CRS is an error unless "
+        "`reproject`. Particles sit on a lattice of numerics.particle_spacing where the thickness is "
+        "positive; their volumes sum to the raster's volume."
+    )
+    thickness: Optional[str] = Field(None, description="Mixture thickness raster (m), path relative to the case file.")
+    h_s: Optional[str] = Field(None, description="Solid height raster (m), with `h_w`.")
+    h_w: Optional[str] = Field(None, description="Fluid height raster (m), with `h_s`.")
+    porosity_file: Optional[str] = Field(None, description="Porosity raster (-, 0..1), instead of the region's `porosity` number.")
+    reproject: bool = Field(False, description="Reproject rasters in another CRS onto the DTM. Default false (an error).")
+
+    @model_validator(mode="after")
+    def _files(self):
+        if self.thickness is not None and (self.h_s is not None or self.h_w is not None):
+            raise ValueError("give either 'thickness' or ('h_s', 'h_w') rasters, not both")
+        if self.thickness is None and self.h_s is None and self.h_w is None:
+            raise ValueError("give a 'thickness' raster or 'h_s' and/or 'h_w' rasters")
+        if self.porosity_file is not None and self.thickness is None:
+            raise ValueError("'porosity_file' goes with a 'thickness' raster")
+        return self
+
+
+class GeoJsonRegion(Strict):
+    shape: Literal["geojson"] = Field(
+        description="Polygons of a GeoJSON file (in the DTM's CRS) filled with the region's heights; a "
+        "feature property `thickness` (m) overrides the region's `height`."
+    )
+    file: str = Field(description="GeoJSON file, path relative to the case file. Required.")
+
+
+Shape = Annotated[Union[Interval, Rectangle, Polygon, Disk, RasterRegion, GeoJsonRegion], Field(discriminator="shape")]
 
 
 class Region(Strict):
@@ -214,8 +325,24 @@ class Region(Strict):
         "R the radius; V6) or an interval (r from its midpoint, R its half-length). Default uniform.",
     )
 
+    thickness_measured: Literal["bed_normal", "vertical"] = Field(
+        "bed_normal",
+        description="On a DTM bed: the given heights or rasters are measured normal to the bed or "
+        "vertically (m). Default bed_normal.",
+    )
+
     @model_validator(mode="after")
     def _heights(self):
+        if self.region.shape == "raster":
+            r = self.region
+            if self.height is not None or self.h_s is not None or self.h_w is not None:
+                raise ValueError("a raster region takes its heights from the rasters: drop height/h_s/h_w")
+            if r.thickness is not None and (self.porosity is None) == (r.porosity_file is None):
+                raise ValueError("a 'thickness' raster needs the porosity: 'porosity' (a number) or "
+                                 "region.porosity_file (a raster), one of them")
+            if r.thickness is None and self.porosity is not None:
+                raise ValueError("'porosity' goes with a 'thickness' raster, not with h_s/h_w rasters")
+            return self
         a = self.height is not None or self.porosity is not None
         b = self.h_s is not None or self.h_w is not None
         if a and b:
@@ -227,7 +354,13 @@ class Region(Strict):
         return self
 
     def phase_heights(self) -> tuple[float, float]:
-        """(h_s, h_w) in m."""
+        """(h_s, h_w) in m (for a raster region: which phases it has, as 1.0 / 0.0)."""
+        if self.region.shape == "raster":
+            r = self.region
+            if r.thickness is not None:
+                n = self.porosity
+                return (1.0, 1.0) if n is None else (float(n < 1.0), float(n > 0.0))
+            return float(r.h_s is not None), float(r.h_w is not None)
         if self.height is not None:
             return (1.0 - self.porosity) * self.height, self.porosity * self.height
         return float(self.h_s or 0.0), float(self.h_w or 0.0)
@@ -442,6 +575,13 @@ class Output(Strict):
     monitor_interval: Optional[float] = Field(
         None, gt=0.0, description="Interval of the front/energy time series (s). Default: end / 200."
     )
+    rasters: bool = Field(
+        True, description="On a DTM bed, write the GeoTIFFs of rasters/ (maximum depth, velocity and "
+        "pressure, arrival time, release and deposit thickness, erosion). Default true."
+    )
+    observed_travel_angle_deg: Optional[float] = Field(
+        None, description="An observed travel angle (deg) printed in the report beside the computed one."
+    )
     runout_direction: Optional[List[float]] = Field(
         None,
         description="Direction along which fronts and runout are measured, [x] or [x, y] (-). "
@@ -455,11 +595,12 @@ class Case(Strict):
     description: str = Field("", description="Free text.")
     dimension: Literal[1, 2] = Field(description="1 (profiles along x) or 2 (plan view x, y). Required.")
     gravity: float = Field(G_DEFAULT, gt=0.0, description="Gravity g (m/s^2). Default 9.81.")
-    bed: Bed = Field(default_factory=HorizontalBed, description="horizontal | inclined_plane. Default horizontal.")
+    bed: Bed = Field(default_factory=HorizontalBed, description="horizontal | inclined_plane | dtm. Default horizontal.")
     phases: Phases = Field(description="solid and/or fluid. Required.")
     drag: Drag = Field(default_factory=NoDrag, description="none | darcy | anderson. Default none.")
     initial: List[Region] = Field(min_length=1, description="Regions of initial mass. Required, at least one.")
     walls: List[Wall] = Field(default_factory=list, description="Reflecting walls. Default none.")
+    erosion: Erosion = Field(default_factory=NoErosion, description="none | growth_rate (DTM beds). Default none.")
     numerics: Numerics = Field(description="Discretisation. Required (particle_spacing).")
     time: Time = Field(description="Time span and snapshots. Required (end).")
     output: Output = Field(default_factory=Output, description="Where and what to write.")
@@ -489,6 +630,14 @@ class Case(Strict):
                 raise ValueError(f"walls[{i}]: a 1D case takes 'point' walls, got '{w.type}'")
             if d == 2 and w.type != "polyline":
                 raise ValueError(f"walls[{i}]: a 2D case takes 'polyline' walls, got '{w.type}'")
+        dtm = self.bed.type == "dtm"
+        if dtm and d != 2:
+            raise ValueError("bed type 'dtm' needs dimension: 2")
+        for i, r in enumerate(self.initial):
+            if r.region.shape in ("raster", "geojson") and not dtm:
+                raise ValueError(f"initial[{i}]: a '{r.region.shape}' region needs bed type 'dtm'")
+        if self.erosion.law != "none" and not dtm:
+            raise ValueError(f"erosion law '{self.erosion.law}' needs bed type 'dtm'")
         if self.bed.type == "inclined_plane" and d == 1:
             if not (math.isclose(self.bed.direction_deg % 360.0, 0.0) or math.isclose(self.bed.direction_deg % 360.0, 180.0)):
                 raise ValueError(f"bed.direction_deg must be 0 or 180 in 1D, got {self.bed.direction_deg}")

@@ -50,8 +50,11 @@ def _implicit_speed(m, u, dtF, dtc):
 
 @njit(cache=True)
 def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
-                vsn_x, vsn_y, vss_x, vss_y, vwn_x, vwn_y, vws_x, vws_y):
-    """One location: returns (v_s', v_w') as four floats. See the module doc."""
+                vsn_x, vsn_y, vss_x, vss_y, vwn_x, vwn_y, vws_x, vws_y, sx, sy):
+    """One location: returns (v_s', v_w') as four floats. See the module doc.
+    (sx, sy): the bed gradient grad Z where velocities are horizontal (map)
+    components on a DTM, so that the speed along the surface is
+    sqrt(|v|^2 + (grad Z . v)^2); 0 in the bed's own frame."""
     vsx, vsy, vwx, vwy = vss_x, vss_y, vws_x, vws_y
     inv_meff = 1.0 / m_s if m_s > TINY else 0.0
     resp_w = 0.0
@@ -75,7 +78,7 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
         resp_w = (1.0 - phi1) / M
     if m_s > TINY and (Fc > 0.0 or c_s > 0.0):
         meff = 1.0 / inv_meff
-        u = math.sqrt(vsx * vsx + vsy * vsy)
+        u = math.sqrt(vsx * vsx + vsy * vsy + (sx * vsx + sy * vsy) ** 2)
         un = _implicit_speed(meff, u, dt * Fc, dt * c_s)
         if u > 0.0:
             fac = un / u
@@ -88,7 +91,7 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
         vwx += resp_w * jx
         vwy += resp_w * jy
     if m_w > TINY and c_w > 0.0:
-        u = math.sqrt(vwx * vwx + vwy * vwy)
+        u = math.sqrt(vwx * vwx + vwy * vwy + (sx * vwx + sy * vwy) ** 2)
         if u > 0.0:
             fac = _implicit_speed(m_w, u, 0.0, dt * c_w) / u
             vwx *= fac
@@ -99,11 +102,17 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
 @njit(cache=True, parallel=True)
 def local_update(is_solid, n, h_own, h_oth, g_n, v_own_n, v_own_s, v_oth_n, v_oth_s, dt,
                  rho_s, rho_w, g, drag_law, drag_p0, drag_p1,
-                 s_law, tan_phi, xi, stress_mode, w_law, n_manning, out):
+                 s_law, tan_phi, xi, stress_mode, w_law, n_manning, metric, slope, cos_t, out):
     """Apply :func:`local_solve` at each particle of one phase; writes ``out`` (N x 2).
 
     h_own/h_oth: this phase's / the other phase's height at the particle (m);
     v_*_n: velocities at the start of the step, v_*_s after the explicit part.
+    ``metric`` (a DTM, engine.py): heights are vertical thicknesses (volume per
+    map area), velocities map components, g_n the bed-normal gravity; masses
+    and forces are then per unit map area, so the Coulomb force per map area
+    is tan(phi) sigma_n / cos = tan(phi) rho g_n H (the deceleration stays
+    tan(phi) g_n), the |v|^2 laws are divided by cos(theta) (``cos_t``) and
+    Manning sees the bed-normal depth H cos; ``slope`` (N x 2) is grad Z.
     """
     for i in prange(n):
         if is_solid:
@@ -121,16 +130,25 @@ def local_update(is_solid, n, h_own, h_oth, g_n, v_own_n, v_own_s, v_oth_n, v_ot
             k = h * drag_coefficient(drag_law, drag_p0, drag_p1, nn, rho_s, rho_w, g_n[i])
         sig = solid_normal_stress(stress_mode, rho_s, rho_w, g_n[i], h_s)
         Fc, c_s = solid_basal(s_law, tan_phi, xi, sig, rho_s, g_n[i], h_s, h)
-        c_w = fluid_basal(w_law, n_manning, rho_w, g_n[i], h)
+        sx = 0.0
+        sy = 0.0
+        if metric:
+            c = cos_t[i]
+            c_s = c_s / c
+            c_w = fluid_basal(w_law, n_manning, rho_w, g_n[i], h * c) / c
+            sx = slope[i, 0]
+            sy = slope[i, 1]
+        else:
+            c_w = fluid_basal(w_law, n_manning, rho_w, g_n[i], h)
         if is_solid:
             a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
                                       v_own_n[i, 0], v_own_n[i, 1], v_own_s[i, 0], v_own_s[i, 1],
-                                      v_oth_n[i, 0], v_oth_n[i, 1], v_oth_s[i, 0], v_oth_s[i, 1])
+                                      v_oth_n[i, 0], v_oth_n[i, 1], v_oth_s[i, 0], v_oth_s[i, 1], sx, sy)
             out[i, 0] = a
             out[i, 1] = b
         else:
             a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
                                       v_oth_n[i, 0], v_oth_n[i, 1], v_oth_s[i, 0], v_oth_s[i, 1],
-                                      v_own_n[i, 0], v_own_n[i, 1], v_own_s[i, 0], v_own_s[i, 1])
+                                      v_own_n[i, 0], v_own_n[i, 1], v_own_s[i, 0], v_own_s[i, 1], sx, sy)
             out[i, 0] = c_
             out[i, 1] = d

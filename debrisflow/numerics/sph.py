@@ -220,13 +220,17 @@ def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr,
 
 @njit(cache=True, parallel=True)
 def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
-                 alpha, beta, kappa_g, grad_other, g_t, acc):
+                 alpha, beta, kappa_g, grad_other, g_t, metric, ginv, acc):
     """Acceleration of the real particles of one phase (m/s^2), see the module doc.
 
     p: partial pressure per unit phase density (m^3/s^2), c: wave speed (m/s),
     kappa_g: kappa * g_n per particle (m/s^2, 0 where there is no other phase),
     grad_other: grad h of the other phase at the particle (-), g_t: driving
-    (tangential) gravity per particle (m/s^2).
+    (tangential) gravity per particle (m/s^2). With ``metric`` (a DTM), the
+    pressure and cross-phase forces, computed in map coordinates, are mapped
+    to horizontal accelerations by the inverse metric G^-1 = I - cos^2 grad Z
+    grad Z^T (``ginv`` N x 3: the xx, xy, yy entries) before g_t is added
+    (engine.py, "Terrain").
     """
     eps2 = 0.01
     for i in prange(nreal):
@@ -263,8 +267,14 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
                     coef += Pi * 0.5 * (Fi + Fj)
             ax -= V[j] * coef * dx
             ay -= V[j] * coef * dy
-        acc[i, 0] = ax - kappa_g[i] * grad_other[i, 0] + g_t[i, 0]
-        acc[i, 1] = ay - kappa_g[i] * grad_other[i, 1] + g_t[i, 1]
+        ax -= kappa_g[i] * grad_other[i, 0]
+        ay -= kappa_g[i] * grad_other[i, 1]
+        if metric:
+            bx = ginv[i, 0] * ax + ginv[i, 1] * ay
+            ay = ginv[i, 1] * ax + ginv[i, 2] * ay
+            ax = bx
+        acc[i, 0] = ax + g_t[i, 0]
+        acc[i, 1] = ay + g_t[i, 1]
 
 
 @njit(cache=True)

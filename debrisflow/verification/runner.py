@@ -34,15 +34,16 @@ class _Keep:
         self.out.monitor.append(row)
 
 
-def run_dict(case: dict) -> MemoryRun:
+def run_dict(case: dict, base_dir=".", observers=()) -> MemoryRun:
     """Validate ``case`` (the YAML structure as a dict), run it, return everything."""
-    return run_case(Case.model_validate(case))
+    return run_case(Case.model_validate(case), base_dir, observers)
 
 
-def run_case(case: Case) -> MemoryRun:
-    """Run a validated case (e.g. ``load_case(path, overrides).case``) in memory."""
+def run_case(case: Case, base_dir=".", observers=()) -> MemoryRun:
+    """Run a validated case (e.g. ``load_case(path, overrides).case``) in memory;
+    ``base_dir`` resolves the files a DTM case names."""
     out = MemoryRun(stats=RunStats())
-    out.stats = run(lower(case), [_Keep(out)])
+    out.stats = run(lower(case, base_dir), [_Keep(out), *observers])
     return out
 
 
@@ -50,4 +51,5 @@ def run_file(path, overrides=()) -> MemoryRun:
     """Load a case file with ``--set``-style overrides and run it in memory."""
     from ..config.loader import load_case
 
-    return run_case(load_case(path, list(overrides)).case)
+    loaded = load_case(path, list(overrides))
+    return run_case(loaded.case, loaded.directory)

@@ -1,0 +1,224 @@
+"""Lowering on a DTM bed: the terrain window, the initial mass seeded on it.
+
+Positions are map coordinates in the DTM's CRS. Each region gives lattice
+points of spacing dx (numerics.particle_spacing) where it has mass, and at
+each point the vertical thickness H of each phase (the SPH summation height
+on a DTM is volume per unit map area, numerics/surface.py): a bed-normal
+height h (``thickness_measured: bed_normal``, the default) becomes
+H = h / cos(theta) at the point.
+
+* rectangle / polygon / disk / geojson regions: the region's numbers; the
+  particle volumes V = c H dx^2 with the lattice calibration c of setup.py,
+  so that the summed height is the intended one at t = 0;
+* raster regions: the thickness of the raster cell under each lattice point;
+  the volumes are then scaled so that each phase's total equals the raster's
+  volume (sum over cells of H A_cell) exactly.
+
+A release over NODATA or off the DTM is an error that says where.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import List, Optional, Tuple
+
+import numpy as np
+
+from .config import schema as S
+from .terrain import Terrain, TerrainError, TerrainWindow
+
+
+def open_terrain(bed: S.DtmBed, base_dir: Path) -> TerrainWindow:
+    """The DTM of a case: a raster file (windowed if large) or a generated terrain."""
+    if bed.file is not None:
+        return TerrainWindow(path=_resolve(base_dir, bed.file), margin=bed.window_margin,
+                             full_read_cells=bed.full_read_cells)
+    from . import terrain_library
+
+    g = bed.generated
+    try:
+        built = terrain_library.build(g.name, g.cell_size, **g.parameters)
+    except (TypeError, ValueError, KeyError) as exc:
+        raise TerrainError(f"bed.generated: {exc}") from None
+    t = built if isinstance(built, Terrain) else built.terrain
+    return TerrainWindow(terrain=t, margin=bed.window_margin)
+
+
+def _resolve(base_dir: Path, p: str) -> Path:
+    q = Path(p).expanduser()
+    return q if q.is_absolute() else (Path(base_dir) / q)
+
+
+# ------------------------------------------------------------------ extents
+def region_bbox(reg: S.Region, i: int, base_dir: Path) -> Tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max) of a region's mass (m), before any raster is read."""
+    s = reg.region
+    if s.shape == "rectangle":
+        return s.x_min, s.x_max, s.y_min, s.y_max
+    if s.shape == "polygon":
+        v = np.asarray(s.vertices, dtype=float)
+        return v[:, 0].min(), v[:, 0].max(), v[:, 1].min(), v[:, 1].max()
+    if s.shape == "disk":
+        return s.center[0] - s.radius, s.center[0] + s.radius, s.center[1] - s.radius, s.center[1] + s.radius
+    if s.shape == "geojson":
+        from .io.inputs import read_polygons
+
+        rings = _rings_of(read_polygons(_resolve(base_dir, s.file), f"initial[{i}].region.file", None))
+        allv = np.vstack([r for r, _ in rings])
+        return allv[:, 0].min(), allv[:, 0].max(), allv[:, 1].min(), allv[:, 1].max()
+    import rasterio
+
+    boxes = []
+    for name in ("thickness", "h_s", "h_w"):
+        f = getattr(s, name)
+        if f is None:
+            continue
+        path = _resolve(base_dir, f)
+        if not path.is_file():
+            raise TerrainError(f"{path}: initial[{i}].region.{name}: no such file")
+        with rasterio.open(path) as src:
+            b = src.bounds
+        boxes.append((b.left, b.right, b.bottom, b.top))
+    b = np.array(boxes)
+    return b[:, 0].min(), b[:, 1].max(), b[:, 2].min(), b[:, 3].max()
+
+
+def _rings_of(polys) -> List[Tuple[np.ndarray, Optional[float]]]:
+    """[(vertices (M x 2), thickness or None)], every ring of every feature
+    (outer rings and holes alike: the even-odd rule makes holes empty)."""
+    out = []
+    for item in polys:
+        rings, thick = item if isinstance(item, tuple) else (item, None)
+        rings = rings if isinstance(rings, list) else [rings]
+        for r in rings:
+            out.append((np.asarray(r, dtype=float)[:, :2], thick))
+    return out
+
+
+# ------------------------------------------------------------------ seeding
+def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_dir: Path,
+                    warnings: List[str]):
+    """Lattice points of one region on the DTM.
+
+    Returns (pts (N x 2), area (N) m^2, H_s (N), H_w (N) vertical thicknesses
+    in m, exact) where ``exact`` is (V_s, V_w) target volumes (m^3) for a
+    raster region (None otherwise)."""
+    from .setup import _inside_polygon, seed_region
+
+    t = window.terrain
+    s = reg.region
+    field = f"initial[{i}]"
+    exact = None
+    if s.shape in ("rectangle", "polygon", "disk"):
+        pts, area, prof = seed_region(reg, dx)
+        hs, hw = reg.phase_heights()
+        H_s, H_w = hs * prof, hw * prof
+    elif s.shape == "geojson":
+        from .io.inputs import read_polygons
+
+        rings = _rings_of(read_polygons(_resolve(base_dir, s.file), f"{field}.region.file", t))
+        allv = np.vstack([r for r, _ in rings])
+        pts, area = _lattice_box(allv[:, 0].min(), allv[:, 0].max(), allv[:, 1].min(), allv[:, 1].max(), dx)
+        inside = np.zeros(len(pts), dtype=bool)
+        scale = np.ones(len(pts))
+        for r, thick in rings:
+            hit = _inside_polygon(pts, r)
+            inside ^= hit
+            if thick is not None and reg.height is not None:
+                scale[hit] = thick / reg.height
+        pts, area, scale = pts[inside], area[inside], scale[inside]
+        hs, hw = reg.phase_heights()
+        H_s, H_w = hs * scale, hw * scale
+    else:
+        pts, area, H_s, H_w, exact = _seed_raster(reg, i, window, dx, base_dir, warnings)
+    samp = t.sample(pts[:, 0], pts[:, 1])
+    bad = ~samp["inside"] & ((H_s > 0) | (H_w > 0))
+    if bad.any():
+        j = int(np.nonzero(bad)[0][0])
+        where = "off the DTM" if not _in_bounds(window, pts[j]) else "over NODATA cells of the DTM"
+        if bad.all():
+            raise TerrainError(f"{field}: the whole release lies {where} (first point x = {pts[j, 0]:.2f}, "
+                               f"y = {pts[j, 1]:.2f}); DTM {window.path or 'generated'} covers x "
+                               f"{window.bounds()[0]:.1f}..{window.bounds()[1]:.1f}, y "
+                               f"{window.bounds()[2]:.1f}..{window.bounds()[3]:.1f}")
+        raise TerrainError(f"{field}: {int(bad.sum())} of {len(pts)} release points lie {where}, the first at "
+                           f"x = {pts[j, 0]:.2f}, y = {pts[j, 1]:.2f}; the release must lie on valid DTM cells")
+    if reg.thickness_measured == "bed_normal" and s.shape != "raster":
+        cos = 1.0 / np.sqrt(1.0 + samp["zx"] ** 2 + samp["zy"] ** 2)
+        H_s, H_w = H_s / cos, H_w / cos
+    return pts, area, H_s, H_w, exact
+
+
+def _in_bounds(window: TerrainWindow, p) -> bool:
+    b = window.bounds()
+    return b[0] <= p[0] <= b[1] and b[2] <= p[1] <= b[3]
+
+
+def _lattice_box(x0, x1, y0, y1, dx):
+    """Lattice of spacing dx aligned to multiples of dx, covering the box."""
+    from .setup import _lattice_2d
+
+    a, b = math.floor(x0 / dx) * dx, math.ceil(x1 / dx) * dx
+    c, d = math.floor(y0 / dx) * dx, math.ceil(y1 / dx) * dx
+    return _lattice_2d(a, max(b, a + dx), c, max(d, c + dx), dx)
+
+
+def _seed_raster(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_dir: Path, warnings):
+    from .io.inputs import check_release, read_on_grid
+
+    t = window.terrain
+    s = reg.region
+    field = f"initial[{i}].region"
+
+    def read(name, kind):
+        arr, warn = read_on_grid(_resolve(base_dir, getattr(s, name)), t, f"{field}.{name}",
+                                 reproject=s.reproject, kind=kind)
+        warnings.extend(warn)
+        return np.nan_to_num(np.asarray(arr, dtype=float))
+
+    if s.thickness is not None:
+        h = read("thickness", "thickness")
+        n = read("porosity_file", "porosity") if s.porosity_file is not None else np.full(h.shape, reg.porosity)
+        grids = ((1.0 - n) * h, n * h)
+        total = h
+    else:
+        zero = np.zeros(t.shape)
+        grids = (read("h_s", "thickness") if s.h_s is not None else zero,
+                 read("h_w", "thickness") if s.h_w is not None else zero)
+        total = grids[0] + grids[1]
+    src = s.thickness or s.h_s or s.h_w
+    check_release(total, t, f"{field}.{'thickness' if s.thickness else 'h_s/h_w'}", src)
+    if reg.thickness_measured == "bed_normal":
+        cos = 1.0 / np.sqrt(1.0 + np.nan_to_num(t.zx) ** 2 + np.nan_to_num(t.zy) ** 2)
+        grids = tuple(g / cos for g in grids)
+        total = grids[0] + grids[1]
+    rows, cols = np.nonzero(total > 0)
+    xc, yc = t.cell_centres()
+    half = 0.5 * t.dx
+    pts, area = _lattice_box(xc[cols].min() - half, xc[cols].max() + half,
+                             yc[rows].min() - half, yc[rows].max() + half, dx)
+    jj = np.clip(np.floor((pts[:, 0] - (t.x0 - half)) / t.dx).astype(int), 0, t.shape[1] - 1)
+    ii = np.clip(np.floor(((t.y0 + half) - pts[:, 1]) / t.dx).astype(int), 0, t.shape[0] - 1)
+    H_s, H_w = grids[0][ii, jj], grids[1][ii, jj]
+    keep = (H_s + H_w) > 0
+    if not keep.any():
+        raise TerrainError(f"{field}: the release ({src}) is thinner than one particle spacing "
+                           f"({dx:g} m) everywhere; use a smaller numerics.particle_spacing")
+    pts, area, H_s, H_w = pts[keep], area[keep], H_s[keep], H_w[keep]
+    cell = t.dx * t.dx
+    exact = (float(grids[0].sum() * cell), float(grids[1].sum() * cell))
+    return pts, area, H_s, H_w, exact
+
+
+def release_top(phases) -> np.ndarray:
+    """(x, y, z) of the highest initial particle (m): the origin of the travel
+    distances and of the travel angle."""
+    best = None
+    for p in phases.values():
+        if p.z0 is None or p.z0.size == 0:
+            continue
+        j = int(np.argmax(p.z0))
+        if best is None or p.z0[j] > best[2]:
+            best = (p.pos[j, 0], p.pos[j, 1], p.z0[j])
+    return np.array(best if best is not None else (0.0, 0.0, 0.0))
