@@ -111,11 +111,15 @@ def root_attributes(loaded: LoadedCase, threads: Optional[int] = None) -> dict:
         "numpy_version": np.__version__,
         "numba_version": numba.__version__,
         "numba_threads": int(threads if threads is not None else numba.get_num_threads()),
-        "height_convention": "bed_normal" if inclined else "vertical",
+        "height_convention": "bed_normal" if inclined or case.bed.type == "dtm" else "vertical",
         "coordinates": COORDINATES,
         "coordinates_description": COORDINATES_DESCRIPTION,
         "gravity": float(case.gravity),
     }
+    if case.bed.type == "dtm":
+        attrs["bed_type"] = "dtm"
+        attrs["dtm_source"] = (str(loaded.resolve(case.bed.file)) if case.bed.file is not None
+                               else f"generated: {case.bed.generated.name}")
     if inclined:
         attrs["slope_angle_deg"] = float(case.bed.angle_deg)
         attrs["slope_direction_deg"] = float(case.bed.direction_deg)
@@ -260,7 +264,7 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
         if stats.status in SUCCESS:
             snap_path = writer.finish(stats)
         else:
-            snap_path = writer.abort(stats)
+            snap_path = writer.abort(stats)  # rasters of an earlier complete run are kept as they are
     except BaseException as exc:
         if not writer.closed:  # a Ctrl-C or an error outside engine.run
             status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
@@ -271,11 +275,45 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
                 pass
         raise
 
-    report, report_paths, plot_paths, problems = _reports(out, case.output.plots)
+    problems = []
+    if stats.status in SUCCESS:
+        problems += _terrain_outputs(out, setup, stats, pathlib.Path(snap_path))
+    report, report_paths, plot_paths, more = _reports(out, case.output.plots)
+    problems += more
     message = "; ".join([m for m in [stats.message] + problems if m])
     return RunResult(status=stats.status, message=message, output_dir=out, stats=stats, report=report,
                      report_paths=list(report_paths), plot_paths=list(plot_paths),
                      snapshots_path=pathlib.Path(snap_path))
+
+
+def _terrain_outputs(out: pathlib.Path, setup, stats: RunStats, snap_path: pathlib.Path) -> List[str]:
+    """After a run that ended well: the GeoTIFFs of <out>/rasters/ (DTM runs)
+    and snapshots.xdmf beside the HDF5 file. Each file is written atomically;
+    a failure is logged and returned as a problem, never raised."""
+    problems = []
+    acc = stats.outputs.get("rasters")
+    if acc is not None:
+        try:
+            from debrisflow.io.rasters import write_band
+
+            folder = out / "rasters"
+            acc.write(folder)
+            t = setup.terrain
+            write_band(folder / "elevation.tif", t.terrain, t.z_original, "bed elevation of the DTM window "
+                       "the run used, before any erosion", "m")
+        except Exception as exc:  # noqa: BLE001
+            log.exception("the rasters of %s failed", out)
+            problems.append(f"rasters failed: {type(exc).__name__}: {exc}")
+    try:
+        from debrisflow.io.xdmf import write_xdmf
+
+        write_xdmf(snap_path)
+    except ImportError:
+        pass
+    except Exception as exc:  # noqa: BLE001
+        log.exception("the XDMF file of %s failed", out)
+        problems.append(f"xdmf failed: {type(exc).__name__}: {exc}")
+    return problems
 
 
 # --------------------------------------------------------------- postprocess
@@ -304,5 +342,9 @@ def postprocess(output_dir: PathLike) -> PostResult:
     report = build_report(results)
     report_paths = write_reports(report, out)
     plot_paths = draw_plots(results, out)
+    if results.path.name == SNAPSHOTS_FILE:
+        from debrisflow.io.xdmf import write_xdmf
+
+        write_xdmf(results.path)
     return PostResult(complete=bool(results.complete), report_paths=list(report_paths),
                       plot_paths=list(plot_paths), message=results.describe_status(), report=report)

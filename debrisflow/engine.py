@@ -119,6 +119,9 @@ class Engine:
         self._g_t = {k: np.broadcast_to(setup.g_t, (p.n, 2)).copy() for k, p in setup.phases.items()}
         self._g_n = {k: np.full(p.n, setup.g_n) for k, p in setup.phases.items()}
         self.terrain = setup.terrain  # a TerrainWindow on a DTM bed, else None
+        self.erosion = setup.erosion  # an ErosionGrid on the DTM window, or None (costs nothing)
+        self._bed_applied = np.zeros(self.terrain.terrain.shape) if self.erosion is not None else None
+        self.rasters = None  # a RasterAccumulator, set by _run when the case writes rasters
         self.removed: Dict[str, int] = {}
         self.removed_volume: Dict[str, float] = {}
         self.metric = self.terrain is not None
@@ -378,6 +381,49 @@ class Engine:
         return sum(diag.kinetic_energy(self.vel[k], self.V[k], self.rho[k]) for k in self.names)
 
     # ------------------------------------------------------------ DTM bookkeeping
+    def grid_phases(self, velocities: bool = False) -> Dict[str, dict]:
+        """Per phase x, y, V, l, speed (and vx, vy) for the grid outputs and
+        erosion (numerics/gridding.py); V is the engine's own array (erosion
+        updates it in place)."""
+        out = {}
+        for k in self.names:
+            d = {"x": np.ascontiguousarray(self.pos[k][:, 0]), "y": np.ascontiguousarray(self.pos[k][:, 1]),
+                 "V": self.V[k], "l": self.l[k], "speed": self.speed(k)}
+            if velocities:
+                d["vx"] = np.ascontiguousarray(self.vel[k][:, 0])
+                d["vy"] = np.ascontiguousarray(self.vel[k][:, 1])
+            out[k] = d
+        return out
+
+    BED_UPDATE = 0.01  # m: re-derive the bed's slopes once erosion has lowered it this much somewhere
+
+    def erode(self, dt: float) -> None:
+        """Entrain bed material over one step (numerics/erosion_step.py) and
+        lower the bed (its derivatives recomputed once it changed by BED_UPDATE)."""
+        from .numerics.erosion_step import erode
+
+        ph = self.grid_phases(velocities=True)
+        gained = erode(self.erosion, ph, dt)
+        if not any(v > 0.0 for v in gained.values()):
+            return
+        for k in self.names:
+            self.vel[k] = np.column_stack([ph[k]["vx"], ph[k]["vy"]])
+        eroded = self.erosion.eroded
+        if np.abs(eroded - self._bed_applied).max(initial=0.0) >= self.BED_UPDATE:
+            self.terrain.lower_bed(eroded)
+            self._bed_applied = eroded.copy()
+
+    def regrid(self, shift) -> None:
+        """The DTM window grew by ``shift`` (rows, cols): the grids follow."""
+        t = self.terrain.terrain
+        if self.erosion is not None:
+            self.erosion.regrid(t, *shift)
+            self._bed_applied = self.erosion.eroded.copy()
+            if self._bed_applied.any():
+                self.terrain.lower_bed(self._bed_applied)
+        if self.rasters is not None:
+            self.rasters.regrid(t, *shift)
+
     def follow_terrain(self) -> Optional[tuple]:
         """Grow the DTM window if the flow nears its edge, then remove the
         particles that left the DTM or reached NODATA (counted and their
@@ -465,6 +511,13 @@ def _run(setup: Setup, observers) -> RunStats:
             if fn is not None:
                 fn(*args)
 
+    if setup.rasters:
+        from .io.rasters import RasterAccumulator
+
+        eng.rasters = RasterAccumulator(setup.terrain.terrain, eng.rho, setup.front_threshold)
+        eng.rasters.erosion = eng.erosion
+        eng.rasters.set_release(eng.grid_phases())
+        stats.outputs["rasters"] = eng.rasters
     t0 = _time.perf_counter()
     snaps = list(setup.snapshot_times)
     isnap = 0
@@ -519,7 +572,14 @@ def _run(setup: Setup, observers) -> RunStats:
             elif eng.t + 1.5 * dt > target:
                 dt = 0.5 * (target - eng.t)
             eng.advance(ev, dt)
-            eng.follow_terrain()
+            if eng.metric:
+                shift = eng.follow_terrain()
+                if shift is not None:
+                    eng.regrid(shift)
+                if eng.erosion is not None:
+                    eng.erode(dt)
+                if eng.rasters is not None:
+                    eng.rasters.update(eng.t, eng.grid_phases())
             stats.dt_min = min(stats.dt_min, dt)
             stats.dt_max = max(stats.dt_max, dt)
             emit("on_progress", eng.t, setup.t_end, dt, eng.step, sum(eng.V[k].size for k in eng.names))
@@ -529,6 +589,10 @@ def _run(setup: Setup, observers) -> RunStats:
     except RunFailed as exc:
         stats.status, stats.message = "failed", str(exc)
         _emit_last(eng, emit)
+    if eng.rasters is not None:
+        eng.rasters.set_final(eng.grid_phases(), setup.deposit_speed)
+    if eng.erosion is not None:
+        stats.eroded_volume = {k: float(eng.erosion.eroded_volume.get(k, 0.0)) for k in eng.names}
     stats.end_time = eng.t
     stats.steps = eng.step
     stats.wall_time = _time.perf_counter() - t0

@@ -340,6 +340,8 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         split_area=num.splitting.area_ratio * dx * dx, split_min_h=num.splitting.min_height,
         split_max_factor=num.splitting.max_particles_factor, phases=phases,
         terrain=window, curvature=getattr(case.bed, "curvature", True),
+        erosion=(TS.make_erosion(case.erosion, window, Path(base_dir), {k: p.density for k, p in phases.items()},
+                                 warnings) if window is not None else None),
         release_top=TS.release_top(phases) if window is not None else None,
         rasters=window is not None and out.rasters, warnings=warnings,
     )

@@ -302,6 +302,7 @@ class TerrainWindow:
 
     def _whole(self, terrain: Terrain):
         self.terrain = terrain
+        self.z_original = terrain.z.copy()
         self.full_shape = terrain.shape
         self.dx = terrain.dx
         self._x_origin, self._y_origin = terrain.x0, terrain.y0
@@ -337,6 +338,7 @@ class TerrainWindow:
 
     def _read(self, r0, r1, c0, c1):
         self.terrain = load_dtm(self.path, window=_rio_window(r0, c0, r1 - r0, c1 - c0))
+        self.z_original = self.terrain.z.copy()
         self.row0, self.col0 = r0, c0
         self.windowed = True
 
@@ -371,6 +373,13 @@ class TerrainWindow:
 
     def sample(self, x, y) -> dict:
         return self.terrain.sample(x, y)
+
+    def lower_bed(self, depth: np.ndarray) -> None:
+        """Bed elevation = the DTM's minus ``depth`` (m, vertical; erosion),
+        with the derivatives recomputed on the window."""
+        t = self.terrain
+        t.z = self.z_original - depth
+        t.zx, t.zy, t.zxx, t.zxy, t.zyy = derivatives(t.z, t.dx)
 
 
 def _rio_window(row, col, nrows, ncols):

@@ -222,3 +222,25 @@ def release_top(phases) -> np.ndarray:
         if best is None or p.z0[j] > best[2]:
             best = (p.pos[j, 0], p.pos[j, 1], p.z0[j])
     return np.array(best if best is not None else (0.0, 0.0, 0.0))
+
+
+def make_erosion(er: S.GrowthRateErosion, window: TerrainWindow, base_dir: Path, densities: dict,
+                 warnings: List[str]):
+    """The erosion state on the DTM window (numerics/erosion_step.py), or None when off."""
+    if er.law == "none":
+        return None
+    from .numerics.erosion_step import ErosionGrid
+    from .physics.erosion import EROSION_HUNGR
+
+    t = window.terrain
+    if er.erodible_depth_file is not None:
+        from .io.inputs import read_on_grid
+
+        depth, warn = read_on_grid(_resolve(base_dir, er.erodible_depth_file), t, "erosion.erodible_depth_file",
+                                   reproject=er.reproject, kind="depth")
+        warnings.extend(warn)
+        depth = np.nan_to_num(np.asarray(depth, dtype=float))
+    else:
+        depth = float(er.erodible_depth)
+    depth = np.where(np.isfinite(t.z), depth, 0.0)  # no bed to erode on NODATA cells
+    return ErosionGrid(t, depth, float(er.growth_rate), float(er.bed_porosity), densities, law=EROSION_HUNGR)

@@ -33,6 +33,9 @@ EXTRA_SNAPSHOT_FIELDS = {
         "particle position in the case frame, along the bed surface (inclined planes only; "
         "'position' is its horizontal projection) (N x d)",
     ),
+    "elevation": ("m", "bed elevation under the particle (DTM beds only)"),
+    "speed": ("m/s", "speed along the bed surface, sqrt(|v|^2 + (grad Z . v)^2) with v the map velocity "
+              "(DTM beds only)"),
 }
 
 #: Time-series datasets in /timeseries (name -> (unit, meaning)).

@@ -77,6 +77,8 @@ def render_markdown(report: dict) -> str:
     )
     if names:
         lines += _phase_tables(phases, names, vol_u, mass_u, cfg)
+    if report.get("terrain"):
+        lines += _terrain_tables(report["terrain"])
     run = report.get("run")
     if run:
         parts = ", ".join(f"{k} {val}" for k, val in run.get("particles", {}).items())
@@ -92,6 +94,11 @@ def render_markdown(report: dict) -> str:
                 ["Wall time (s)", _f(run.get("wall_time_s"), 4)],
                 ["Particles", parts or "–"],
                 ["Removed particles", removed or "–"],
+            ] + [
+                [label, ", ".join(f"{k} {_f(val)}" for k, val in run[key].items())]
+                for key, label in (("removed_volume", f"Removed volume ({vol_u})"),
+                                   ("eroded_volume", f"Eroded volume ({vol_u})"))
+                if run.get(key)
             ],
         )
     if report.get("warnings"):
@@ -167,3 +174,62 @@ def _front_table(phases, names) -> List[str]:
         + _table(["t (s)"] + [f"{p} front (m)" for p in cols], rows)
     )
 
+
+def _xyz(p) -> str:
+    return "–" if not p else f"({_f(p['x_m'], 8)}, {_f(p['y_m'], 8)}, {_f(p['z_m'], 6)})"
+
+
+def _terrain_tables(t: dict) -> List[str]:
+    """The ``terrain`` section (runs on a DTM): runout, travel angle, areas, volumes."""
+    r, rel, dep, mx, run = t["runout"], t["release"], t["deposit"], t["maxima"], t["run"]
+    ero = t.get("erosion")
+
+    def pair(a, b):
+        return f"{_f(a)} / {_f(b)}"
+
+    def per_phase(d):
+        return ", ".join(f"{k} {_f(v)}" for k, v in d.items()) or "–"
+
+    rows = [
+        ["Highest release point R (x, y, z)", "m", _xyz(r["release_point"])],
+        ["Farthest deposit point D (x, y, z)", "m", _xyz(r["deposit_point"])],
+        ["**Runout length** L = \\|D - R\\| (horizontal)", "m", _f(r["horizontal_m"])],
+        ["Drop dZ = z(R) - z(D)", "m", _f(r["drop_m"])],
+        ["Travel angle alpha = atan(dZ / L)", "deg", _f(r["travel_angle_deg"], 4)],
+    ]
+    if r.get("observed_travel_angle_deg") is not None:
+        rows += [["Observed travel angle", "deg", _f(r["observed_travel_angle_deg"], 4)],
+                 ["Computed - observed", "deg", _f(r["travel_angle_difference_deg"], 4)]]
+    rows += [
+        ["Runout along the flow path (surface)", "m", _f(r["along_path_m"])],
+        ["  same path, horizontal", "m", _f(r["along_path_horizontal_m"])],
+        ["Release area / volume", "m^2 / m^3", pair(rel["area_m2"], rel["volume_m3"])],
+        ["Deposit area / volume", "m^2 / m^3", pair(dep["area_m2"], dep["volume_m3"])],
+        ["Maximum deposit thickness", "m", _f(dep["max_thickness_m"])],
+        ["Inundated area (max flow depth >= threshold)", "m^2", _f(t["inundated_area_m2"])],
+        ["Maximum flow depth / speed", "m / m/s", pair(mx["flow_depth_m"], mx["velocity_m_s"])],
+        ["Maximum pressure", "Pa", _f(mx["pressure_pa"])],
+        ["Last arrival time", "s", _f(mx["arrival_time_s"])],
+    ]
+    if ero:
+        rows.append(["Eroded area / volume (erosion_depth.tif)", "m^2 / m^3", pair(ero["area_m2"], ero["volume_m3"])])
+    rows += [["Removed volume (left the DTM / NODATA)", "m^3", per_phase(run["removed_volume_m3"])],
+             ["Eroded volume (run statistics)", "m^3", per_phase(run["eroded_volume_m3"])]]
+    lines = [
+        "## Terrain (DTM)",
+        "",
+        f"From `rasters/` (cell size {_f(t['cell_size_m'])} m, threshold {_f(t['threshold_m'])} m). "
+        "The flow path runs from R through the centre of mass of the flow at each snapshot to D "
+        f"({r['path_points']} points, {r['path_source'] or 'none'}).",
+        "",
+    ]
+    lines += _table(["Quantity", "Unit", "Value"], rows)
+    phases = t.get("phases") or {}
+    if phases:
+        names = list(phases)
+        keys = [("Deposit area", "m^2", "deposit_area_m2"), ("Deposit volume", "m^3", "deposit_volume_m3"),
+                ("Inundated area", "m^2", "inundated_area_m2"), ("Maximum flow depth", "m", "max_flow_depth_m"),
+                ("Maximum pressure", "Pa", "max_pressure_pa")]
+        lines += ["### Terrain, per phase", ""]
+        lines += _table(["Quantity", "Unit"] + names, [[k, u] + [phases[p][key] for p in names] for k, u, key in keys])
+    return lines

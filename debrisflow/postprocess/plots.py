@@ -4,8 +4,10 @@
 colour per snapshot time, as in Pastor et al. 2017 Figs. 3, 6-8),
 ``porosity.png`` (two-phase runs only, Fig. 4) and ``front.png`` (front
 against time per phase, Fig. 9). 2D cases: ``depth_map.png`` (plan view of the
-final flow depth with the initial outline) and ``front.png``. Every file is
-written atomically (temporary file, then os.replace).
+final flow depth with the initial outline) and ``front.png``. Runs on a DTM
+(a ``rasters/`` folder beside the snapshot file) add the maps of
+:func:`debrisflow.postprocess.maps.draw_maps`. Every file is written
+atomically (temporary file, then os.replace).
 """
 
 from __future__ import annotations
@@ -230,4 +232,11 @@ def draw_plots(results, output_dir: os.PathLike | str) -> List[Path]:
         need = not all("front" in ts.get(p, {}) for p in results.phases)
         snaps = [results.snapshot(i) for i in range(len(results))] if need else []
         paths.append(_front(results, cfg, snaps, out))
+    from debrisflow.postprocess.terrain_report import has_rasters
+
+    if has_rasters(results.path.parent):
+        from debrisflow.postprocess.maps import draw_maps
+
+        title = results.case.get("title") or results.attrs.get("title") or ""
+        paths += draw_maps(results.path.parent, out, threshold=cfg["front_threshold_m"], results=results, title=title)
     return [p for p in paths if p is not None]

@@ -166,7 +166,7 @@ def _phase_report(results, phase, first, last, cfg, snapshots, warnings) -> dict
     return rep
 
 
-def build_report(results) -> dict:
+def build_report(results, *, observed_travel_angle_deg: Optional[float] = None) -> dict:
     """The report of ``results`` (a :class:`debrisflow.io.Results`) as a JSON-able dict.
 
     Per present phase: density; initial and final rear/front (m along the
@@ -175,8 +175,17 @@ def build_report(results) -> dict:
     front, extent, volume, max height; the maximum speed over the run (time
     series, else snapshots); front against time; the mass balance between the
     first and last snapshots. Plus run statistics, case identity, versions and
-    ``complete`` / ``warnings`` (incomplete results are flagged first)."""
+    ``complete`` / ``warnings`` (incomplete results are flagged first).
+
+    Runs on a DTM (a ``rasters/`` folder beside the snapshot file) also get
+    ``terrain`` (:func:`debrisflow.postprocess.terrain_report.terrain_summary`
+    at the front threshold): runout, travel angle (compared with
+    ``observed_travel_angle_deg`` (deg) when given), areas and volumes; None
+    with a warning when the rasters cannot be read. The observed angle
+    defaults to the case's ``output.observed_travel_angle_deg``."""
     attrs = results.attrs
+    if observed_travel_angle_deg is None:
+        observed_travel_angle_deg = (results.case.get("output") or {}).get("observed_travel_angle_deg")
     warnings: List[str] = []
     if not results.complete:
         warnings.append(results.describe_status())
@@ -220,6 +229,7 @@ def build_report(results) -> dict:
         "phases": {},
         "run": _run_stats(results.stats, warnings),
     }
+    _terrain(report, results, cfg, observed_travel_angle_deg, warnings)
     if n == 0:
         warnings.append("the results hold no snapshot")
         return report
@@ -232,6 +242,21 @@ def build_report(results) -> dict:
     for phase in results.phases:
         report["phases"][phase] = _phase_report(results, phase, first, last, cfg, snapshots, warnings)
     return report
+
+
+def _terrain(report, results, cfg, observed, warnings) -> None:
+    """Add ``report["terrain"]`` for results with a ``rasters/`` folder."""
+    from debrisflow.postprocess import terrain_report as trep
+
+    folder = results.path.parent
+    if not trep.has_rasters(folder):
+        return
+    try:
+        report["terrain"] = trep.terrain_summary(folder, cfg["front_threshold_m"],
+                                                 observed_travel_angle_deg=observed, results=results)
+    except (OSError, ValueError) as exc:  # unreadable rasters: the rest of the report still stands
+        report["terrain"] = None
+        warnings.append(f"terrain summary failed: {type(exc).__name__}: {exc}")
 
 
 def _run_stats(stats: Optional[dict], warnings: List[str]) -> Optional[dict]:
@@ -248,6 +273,8 @@ def _run_stats(stats: Optional[dict], warnings: List[str]) -> Optional[dict]:
         "wall_time_s": stats.get("wall_time"),
         "particles": stats.get("particles", {}),
         "removed": stats.get("removed", {}),
+        "removed_volume": stats.get("removed_volume", {}),
+        "eroded_volume": stats.get("eroded_volume", {}),
     }
 
 
