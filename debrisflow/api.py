@@ -298,6 +298,11 @@ def _terrain_outputs(out: pathlib.Path, setup, stats: RunStats, snap_path: pathl
 
             folder = out / "rasters"
             acc.write(folder)
+            lost = acc.summary().get("off_grid_volume_max_m3", 0.0)
+            if lost > 0.0:  # kernel footprints reaching past the DTM's edge
+                problems.append(f"rasters: up to {lost:.3g} m^3 of a step's particle volume fell off the DTM "
+                                "grid (particles within a smoothing length of its edge); the thickness rasters "
+                                "miss that much")
             t = setup.terrain
             write_band(folder / "elevation.tif", t.terrain, t.z_original, "bed elevation of the DTM window "
                        "the run used, before any erosion", "m")

@@ -182,29 +182,29 @@ def load_dtm(path, window=None) -> Terrain:
 
     path = Path(path)
     if not path.is_file():
-        raise TerrainError(f"{path}: terrain.dtm: no such file")
+        raise TerrainError(f"{path}: bed.file: no such file")
     try:
         src = rasterio.open(path)
     except RasterioIOError as exc:
-        raise TerrainError(f"{path}: terrain.dtm: not a raster rasterio can read ({exc})") from None
+        raise TerrainError(f"{path}: bed.file: not a raster rasterio can read ({exc})") from None
     with src:
         crs = src.crs
         if crs is None:
-            raise TerrainError(f"{path}: terrain.dtm has no CRS; a projected CRS in metres is required")
+            raise TerrainError(f"{path}: bed.file has no CRS; a projected CRS in metres is required")
         if not crs.is_projected:
-            raise TerrainError(f"{path}: terrain.dtm CRS {crs.to_string()} is geographic (degrees); "
+            raise TerrainError(f"{path}: bed.file CRS {crs.to_string()} is geographic (degrees); "
                                "a projected CRS in metres (e.g. UTM) is required")
         units = (crs.linear_units or "").lower()
         if units not in ("metre", "meter", "m"):
-            raise TerrainError(f"{path}: terrain.dtm CRS {crs.to_string()} has units '{crs.linear_units}'; "
+            raise TerrainError(f"{path}: bed.file CRS {crs.to_string()} has units '{crs.linear_units}'; "
                                "metres are required")
         t = src.transform
         if t.b != 0 or t.d != 0:
-            raise TerrainError(f"{path}: terrain.dtm is rotated (transform {tuple(t)[:6]}); north-up rasters only")
+            raise TerrainError(f"{path}: bed.file is rotated (transform {tuple(t)[:6]}); north-up rasters only")
         if t.e >= 0:
-            raise TerrainError(f"{path}: terrain.dtm is not north-up (row spacing {t.e}); north-up rasters only")
+            raise TerrainError(f"{path}: bed.file is not north-up (row spacing {t.e}); north-up rasters only")
         if not math.isclose(t.a, -t.e, rel_tol=1e-6):
-            raise TerrainError(f"{path}: terrain.dtm cells are {t.a} x {-t.e} m; square cells are required "
+            raise TerrainError(f"{path}: bed.file cells are {t.a} x {-t.e} m; square cells are required "
                                "(resample the raster, e.g. with gdalwarp -tr)")
         z = src.read(1, window=window, masked=True).astype(np.float64).filled(np.nan)
         tw = src.window_transform(window) if window is not None else t

@@ -136,18 +136,35 @@ def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, bas
     bad = ~samp["inside"] & ((H_s > 0) | (H_w > 0))
     if bad.any():
         j = int(np.nonzero(bad)[0][0])
-        where = "off the DTM" if not _in_bounds(window, pts[j]) else "over NODATA cells of the DTM"
+        over = np.array([_nearest_is_nodata(t, p) for p in pts[bad]])
+        if not _in_bounds(window, pts[j]):
+            where = "off the DTM (outside its cell centres)"
+        elif over.all():
+            where = "over NODATA cells of the DTM"
+        elif not over.any():
+            where = ("within half a cell of NODATA cells of the DTM (the bed's slope there needs the four "
+                     "surrounding cells)")
+        else:
+            where = "over or within half a cell of NODATA cells of the DTM"
         if bad.all():
             raise TerrainError(f"{field}: the whole release lies {where} (first point x = {pts[j, 0]:.2f}, "
                                f"y = {pts[j, 1]:.2f}); DTM {window.path or 'generated'} covers x "
                                f"{window.bounds()[0]:.1f}..{window.bounds()[1]:.1f}, y "
                                f"{window.bounds()[2]:.1f}..{window.bounds()[3]:.1f}")
         raise TerrainError(f"{field}: {int(bad.sum())} of {len(pts)} release points lie {where}, the first at "
-                           f"x = {pts[j, 0]:.2f}, y = {pts[j, 1]:.2f}; the release must lie on valid DTM cells")
+                           f"x = {pts[j, 0]:.2f}, y = {pts[j, 1]:.2f}; the release must lie on valid cells of the "
+                           f"DTM {window.path or '(generated)'}")
     if reg.thickness_measured == "bed_normal" and s.shape != "raster":
         cos = 1.0 / np.sqrt(1.0 + samp["zx"] ** 2 + samp["zy"] ** 2)
         H_s, H_w = H_s / cos, H_w / cos
     return pts, area, H_s, H_w, exact
+
+
+def _nearest_is_nodata(t: Terrain, p) -> bool:
+    """The cell under point p is NODATA or off the window."""
+    j = int(round((p[0] - t.x0) / t.dx))
+    i = int(round((t.y0 - p[1]) / t.dx))
+    return not (0 <= i < t.shape[0] and 0 <= j < t.shape[1]) or not np.isfinite(t.z[i, j])
 
 
 def _in_bounds(window: TerrainWindow, p) -> bool:

@@ -43,7 +43,7 @@ def _id(path: pathlib.Path) -> str:
         return "template"
 
 
-def _extent(case) -> float:
+def _extent(case, path) -> float:
     """Total length (1D, m) or area (2D, m^2) of the initial regions."""
     total = 0.0
     for reg in case.initial:
@@ -54,11 +54,17 @@ def _extent(case) -> float:
             total += (s.x_max - s.x_min) * (s.y_max - s.y_min)
         elif s.shape == "disk":
             total += math.pi * s.radius**2
+        elif s.shape == "raster":  # the cells with mass
+            import rasterio
+
+            with rasterio.open(path.parent / s.thickness) as src:
+                a = src.read(1, masked=True).filled(0.0)
+                total += float((a > 0).sum()) * abs(src.transform.a * src.transform.e)
         else:  # polygon: shoelace
             v = np.asarray(s.vertices, dtype=float)
             x, y = v[:, 0], v[:, 1]
             total += 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-    return total
+    return float(total)
 
 
 def short_overrides(path: pathlib.Path) -> list[str]:
@@ -71,7 +77,7 @@ def short_overrides(path: pathlib.Path) -> list[str]:
         out.append(f"time.snapshot_times={json.dumps(kept)}")
     d = case.dimension
     dx = case.numerics.particle_spacing
-    coarse = (_extent(case) / MAX_PARTICLES) ** (1.0 / d)
+    coarse = (_extent(case, path) / MAX_PARTICLES) ** (1.0 / d)
     if coarse > dx:
         out.append(f"numerics.particle_spacing={coarse!r}")
     # A few hundred particles: one thread is faster than a pool, and does not
@@ -89,6 +95,7 @@ def test_the_expected_cases_are_shipped():
     assert {f"paper/{n}" for n in paper} <= names
     for check in ("v1", "v2", "v3", "v4", "v5", "v7", "v9"):
         assert any(n.startswith(f"verification/{check}_") for n in names), check
+    assert {"terrain/sham_tseng_like", "terrain/usgs_flume", "terrain/ryggfonn"} <= names
 
 
 @pytest.mark.parametrize("path", CASES, ids=_id)
@@ -101,8 +108,14 @@ def test_case_is_documented(path):
     assert "(m)" in text and "(s)" in text, "units in the comments"
 
 
+#: the data of the cases that read ../shared/data (never copied into the repository)
+SHARED_DATA = ROOT.parent / "shared" / "data"
+
+
 @pytest.mark.parametrize("path", ALL, ids=_id)
 def test_case_runs(path, tmp_path):
+    if "shared/data" in path.read_text(encoding="utf-8") and not SHARED_DATA.is_dir():
+        pytest.skip(f"{_id(path)} reads the real data in {SHARED_DATA}, which is absent here")
     loaded = api.load_case(path, short_overrides(path))
     case = loaded.case
     result = api.run_case(loaded, output=tmp_path, progress=False)
@@ -113,7 +126,7 @@ def test_case_runs(path, tmp_path):
     res = open_results(tmp_path)
     assert res.complete and res.status == result.status
     assert res.attrs["case_hash"] == loaded.case_hash
-    assert res.attrs["height_convention"] == ("bed_normal" if case.bed.type == "inclined_plane" else "vertical")
+    assert res.attrs["height_convention"] == ("bed_normal" if case.bed.type in ("inclined_plane", "dtm") else "vertical")
     assert len(res) >= 2 and res.times[0] == 0.0
 
     report = json.loads((tmp_path / "report.json").read_text())
@@ -127,6 +140,12 @@ def test_case_runs(path, tmp_path):
         assert abs(mass["lost"]) <= 1e-12 * mass["initial"], (phase, mass)
     if case.output.plots:
         assert result.plot_paths and all(p.is_file() for p in result.plot_paths)
+    if case.bed.type == "dtm":  # the hazard mapper's rasters and the terrain report
+        for name in ("elevation", "max_flow_depth", "max_velocity", "max_pressure", "arrival_time",
+                     "release_thickness", "deposit_thickness"):
+            assert (tmp_path / "rasters" / f"{name}.tif").is_file(), name
+        assert report["terrain"]["release"]["volume_m3"] > 0
+        assert (tmp_path / "snapshots.xdmf").is_file()
     if case.bed.type == "inclined_plane":
         with h5py.File(tmp_path / "snapshots.h5", "r") as f:
             for phase in present:
