@@ -22,6 +22,7 @@ particles stretched at thin fronts are split between steps (numerics/splitting.p
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass
 from typing import Dict, List, Optional
@@ -125,6 +126,7 @@ class Engine:
         self.removed: Dict[str, int] = {}
         self.removed_volume: Dict[str, float] = {}
         self.metric = self.terrain is not None
+        self.vertical = setup.vertical  # Saint-Venant on the map (well balanced); metric factors off
         self._no_metric = np.zeros((1, 3))
 
     def geometry(self, k: str, pos: np.ndarray, vel: np.ndarray) -> Geometry:
@@ -134,6 +136,9 @@ class Engine:
             g = self._g_n[k]
             return Geometry(g, g, self._g_t[k], self._no_metric, np.ones(n), np.zeros((n, 2)))
         b = self.terrain.sample(pos[:, 0], pos[:, 1])
+        if self.vertical:  # the bed enters through eta = h + Z (sph.surface_gradient_rhs)
+            g = np.full(n, self.s.g)
+            return Geometry(g, g, np.zeros((n, 2)), self._no_metric, np.ones(n), np.zeros((n, 2)), b["z"])
         # outside the DTM (a particle about to be removed): a flat bed there
         zx, zy = np.nan_to_num(b["zx"]), np.nan_to_num(b["zy"])
         cos, gn, gp = np.empty(n), np.empty(n), np.empty(n)
@@ -214,6 +219,12 @@ class Engine:
             kappa_g = g_n * kappa if self.two else np.zeros(e.n)
             par = e.parent
             offs, nbr = e.own
+            if self.vertical:
+                eta = e.h + np.nan_to_num(e.geo.z)
+                sph.surface_gradient_rhs(e.pos, e.vel, e.V, e.h_all, e.l_all, self._ext(eta, par),
+                                         self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim, s.alpha, s.beta,
+                                         s.g, e.acc)
+                continue
             sph.momentum_rhs(e.pos, e.vel, e.V, e.h_all, e.l_all, self._ext(e.om, par),
                              self._ext(p, par), self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim,
                              s.alpha, s.beta, kappa_g, grad[k], e.geo.gt, self.metric, e.geo.ginv, e.acc)
@@ -291,7 +302,7 @@ class Engine:
             local_update(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, self.vel[k], vel_star[k], v_oth_n, v_oth_s,
                          dt, self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.g, s.drag_law, s.drag_p[0],
                          s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law, s.n_manning,
-                         self.metric, e.geo.slope, e.geo.cos, res)
+                         self.metric and not self.vertical, e.geo.slope, e.geo.cos, res)
             out[k] = res
         return out
 
@@ -359,7 +370,7 @@ class Engine:
     def speed(self, k: str, geo: Optional[Geometry] = None) -> np.ndarray:
         """Speed of the particles of phase k along the bed surface (m/s)."""
         v = self.vel[k]
-        if not self.metric:
+        if not self.metric or self.vertical:
             return np.sqrt((v * v).sum(axis=1))
         if geo is None:
             b = self.terrain.sample(self.pos[k][:, 0], self.pos[k][:, 1])
@@ -369,6 +380,39 @@ class Engine:
         out = np.empty(v.shape[0])
         surface_speed(v, zx, zy, v.shape[0], out)
         return out
+
+    def match_initial_heights(self, tol: float = 1e-13, maxit: int = 200) -> float:
+        """Scale the volumes of the particles that have a target height (a
+        region filled to a surface elevation) until their summation heights
+        equal it: V <- V h_target / h, repeated (the smoothing lengths follow
+        by Newton). Over a smooth bed this reaches ~1e-7 relative in 200
+        iterations; a kink of the bed at the particle scale (a slope break)
+        cannot be matched by a sum of smooth kernels and the iteration stalls:
+        the best volumes found are kept. Returns the largest remaining
+        |h / h_target - 1| (0 when no particle has a target)."""
+        targets = {k: p.h_target for k, p in self.s.phases.items() if p.h_target is not None}
+        if not targets:
+            return 0.0
+        best, best_V, since = math.inf, None, 0
+        for _ in range(maxit):
+            ev = self.evaluate(self.pos, self.vel, step_start=False)
+            ratios = {}
+            worst = 0.0
+            for k, tgt in targets.items():
+                m = np.isfinite(tgt)
+                ratios[k] = (m, tgt[m] / ev[k].h[m])
+                worst = max(worst, float(np.abs(ratios[k][1] - 1.0).max(initial=0.0)))
+            if worst < best:
+                best, best_V, since = worst, {k: self.V[k].copy() for k in targets}, 0
+            else:
+                since += 1
+            if worst <= tol or since >= 10:
+                break
+            for k, (m, ratio) in ratios.items():
+                self.V[k][m] *= ratio
+        for k in targets:
+            self.V[k] = best_V[k]
+        return best
 
     def max_speed(self) -> float:
         if self.metric:
@@ -511,6 +555,12 @@ def _run(setup: Setup, observers) -> RunStats:
             if fn is not None:
                 fn(*args)
 
+    mismatch = eng.match_initial_heights()
+    note = ""
+    if mismatch > 1e-6:
+        note = (f"the initial heights of the surface-elevation regions match the surface to "
+                         f"{mismatch:.2g} (relative) only: a slope break of the bed at the particle scale; "
+                         "a lake at rest may move at the corresponding speed")
     if setup.rasters:
         from .io.rasters import RasterAccumulator
 
@@ -606,6 +656,8 @@ def _run(setup: Setup, observers) -> RunStats:
             f"{m} {k} particles" for k, m in stats.splits.items())
     if eng.wall_hits:
         stats.message = (stats.message + "; " if stats.message else "") + f"{eng.wall_hits} wall crossings corrected"
+    if note:
+        stats.message = (stats.message + "; " if stats.message else "") + note
     return stats
 
 

@@ -32,6 +32,7 @@ class PhaseSetup:
     V: np.ndarray  # N, constant volume (m^3 in 2D, m^2 in 1D)
     h0: np.ndarray  # N, intended initial height (m; on a DTM the vertical thickness)
     z0: Optional[np.ndarray] = None  # N, bed elevation under each particle at t = 0 (DTM beds)
+    h_target: Optional[np.ndarray] = None  # N, summation height to match exactly at t = 0 (NaN: none)
 
     @property
     def n(self) -> int:
@@ -95,6 +96,7 @@ class Setup:
     # DTM bed (terrain_setup.py): the window of the DTM in memory, else None
     terrain: Optional[object] = None
     curvature: bool = True
+    vertical: bool = False  # DTM with bed.pressure: vertical (Saint-Venant, well balanced)
     release_top: Optional[np.ndarray] = None  # (x, y, z) of the highest initial particle (m)
     erosion: Optional[object] = None  # erosion state on the DTM grid, None when off
     rasters: bool = False
@@ -282,12 +284,15 @@ def lower(case: S.Case, base_dir=".") -> Setup:
             v0 = getattr(reg, f"{name}_velocity") or reg.velocity
             if v0 is not None:
                 vel[:, :d] = v0
-            if exact is not None:  # a raster: the volumes add up to the raster's
+            target = np.full(int(keep.sum()), np.nan)
+            if isinstance(exact, tuple):  # a raster: the volumes add up to the raster's
                 V = h[keep] * area[keep]
                 V *= exact[ip] / V.sum()
             else:
                 V = c * h[keep] * area[keep]
-            acc[name].append((pts[keep], vel, V, h[keep]))
+                if exact == "surface":  # a lake: its heights are matched exactly by the engine
+                    target = h[keep].copy()
+            acc[name].append((pts[keep], vel, V, h[keep], target))
     phases = {}
     for name, spec in (("solid", solid), ("fluid", fluid)):
         if spec is None or not acc[name]:
@@ -296,8 +301,10 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         vel = np.vstack([a[1] for a in acc[name]])
         V = np.concatenate([a[2] for a in acc[name]])
         h0 = np.concatenate([a[3] for a in acc[name]])
+        tgt = np.concatenate([a[4] for a in acc[name]])
         z0 = window.sample(pos[:, 0], pos[:, 1])["z"] if window is not None else None
-        phases[name] = PhaseSetup(name, spec.density, np.ascontiguousarray(pos), np.ascontiguousarray(vel), V, h0, z0)
+        phases[name] = PhaseSetup(name, spec.density, np.ascontiguousarray(pos), np.ascontiguousarray(vel), V, h0, z0,
+                                  tgt if np.isfinite(tgt).any() else None)
 
     walls_1d = np.array([w.x for w in case.walls if isinstance(w, S.PointWall)], dtype=float)
     segs = []
@@ -340,6 +347,7 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         split_area=num.splitting.area_ratio * dx * dx, split_min_h=num.splitting.min_height,
         split_max_factor=num.splitting.max_particles_factor, phases=phases,
         terrain=window, curvature=getattr(case.bed, "curvature", True),
+        vertical=window is not None and case.bed.pressure == "vertical",
         erosion=(TS.make_erosion(case.erosion, window, Path(base_dir), {k: p.density for k, p in phases.items()},
                                  warnings) if window is not None else None),
         release_top=TS.release_top(phases) if window is not None else None,

@@ -103,7 +103,9 @@ def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, bas
 
     Returns (pts (N x 2), area (N) m^2, H_s (N), H_w (N) vertical thicknesses
     in m, exact) where ``exact`` is (V_s, V_w) target volumes (m^3) for a
-    raster region (None otherwise)."""
+    raster region, the string "surface" for a region filled to a
+    ``surface_elevation`` (whose summation heights the engine then matches to
+    H exactly, engine.match_initial_heights), else None."""
     from .setup import _inside_polygon, seed_region
 
     t = window.terrain
@@ -114,6 +116,10 @@ def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, bas
         pts, area, prof = seed_region(reg, dx)
         hs, hw = reg.phase_heights()
         H_s, H_w = hs * prof, hw * prof
+        if reg.surface_elevation is not None:  # only where the bed lies below the surface
+            z = t.sample(pts[:, 0], pts[:, 1])["z"]
+            wet = ~(z >= reg.surface_elevation)
+            pts, area, H_s, H_w = pts[wet], area[wet], H_s[wet], H_w[wet]
     elif s.shape == "geojson":
         from .io.inputs import read_polygons
 
@@ -154,6 +160,10 @@ def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, bas
         raise TerrainError(f"{field}: {int(bad.sum())} of {len(pts)} release points lie {where}, the first at "
                            f"x = {pts[j, 0]:.2f}, y = {pts[j, 1]:.2f}; the release must lie on valid cells of the "
                            f"DTM {window.path or '(generated)'}")
+    if reg.surface_elevation is not None:  # a lake: vertical thickness up to the surface
+        H = np.maximum(0.0, reg.surface_elevation - np.nan_to_num(samp["z"], nan=np.inf))
+        n = reg.porosity
+        return pts, area, (1.0 - n) * H, n * H, "surface"
     if reg.thickness_measured == "bed_normal" and s.shape != "raster":
         cos = 1.0 / np.sqrt(1.0 + samp["zx"] ** 2 + samp["zy"] ** 2)
         H_s, H_w = H_s / cos, H_w / cos

@@ -73,6 +73,14 @@ class DtmBed(Strict):
         True, description="Add the centripetal term v.K.v to the bed-normal gravity (MODEL.md section 3). "
         "Default true."
     )
+    pressure: Literal["bed_normal", "vertical"] = Field(
+        "bed_normal",
+        description="bed_normal: Savage-Hutter, depth and hydrostatic pressure normal to the bed (exact on "
+        "planes; right for thin flows on steep slopes). vertical: Saint-Venant, hydrostatic in the vertical, "
+        "the pressure term in a well-balanced difference form, so a lake over any bed stays at rest to "
+        "round-off; right for gentle slopes (it overestimates the driving by 1/cos^2 on steep ones). "
+        "vertical is for a fluid phase alone. Default bed_normal.",
+    )
     window_margin: float = Field(
         100.0, gt=0.0, description="Large DTMs are read in a window around the mass, this far beyond it (m), "
         "grown when the flow comes within half of it of the window's edge. Default 100."
@@ -325,6 +333,10 @@ class Region(Strict):
         "R the radius; V6) or an interval (r from its midpoint, R its half-length). Default uniform.",
     )
 
+    surface_elevation: Optional[float] = Field(
+        None, description="On a DTM bed, instead of `height`: fill the region up to this free-surface "
+        "elevation (m), h = max(0, surface - Z) vertically, with `porosity` (a lake or a reservoir)."
+    )
     thickness_measured: Literal["bed_normal", "vertical"] = Field(
         "bed_normal",
         description="On a DTM bed: the given heights or rasters are measured normal to the bed or "
@@ -342,6 +354,10 @@ class Region(Strict):
                                  "region.porosity_file (a raster), one of them")
             if r.thickness is None and self.porosity is not None:
                 raise ValueError("'porosity' goes with a 'thickness' raster, not with h_s/h_w rasters")
+            return self
+        if self.surface_elevation is not None:
+            if self.height is not None or self.h_s is not None or self.h_w is not None or self.porosity is None:
+                raise ValueError("'surface_elevation' goes with 'porosity' (not with height, h_s or h_w)")
             return self
         a = self.height is not None or self.porosity is not None
         b = self.h_s is not None or self.h_w is not None
@@ -361,6 +377,8 @@ class Region(Strict):
                 n = self.porosity
                 return (1.0, 1.0) if n is None else (float(n < 1.0), float(n > 0.0))
             return float(r.h_s is not None), float(r.h_w is not None)
+        if self.surface_elevation is not None:  # which phases it has, as 1.0 / 0.0
+            return float(self.porosity < 1.0), float(self.porosity > 0.0)
         if self.height is not None:
             return (1.0 - self.porosity) * self.height, self.porosity * self.height
         return float(self.h_s or 0.0), float(self.h_w or 0.0)
@@ -636,6 +654,12 @@ class Case(Strict):
         for i, r in enumerate(self.initial):
             if r.region.shape in ("raster", "geojson") and not dtm:
                 raise ValueError(f"initial[{i}]: a '{r.region.shape}' region needs bed type 'dtm'")
+        for i, r in enumerate(self.initial):
+            if r.surface_elevation is not None and not dtm:
+                raise ValueError(f"initial[{i}]: 'surface_elevation' needs bed type 'dtm'")
+        if dtm and self.bed.pressure == "vertical" and self.phases.solid is not None:
+            raise ValueError("bed.pressure 'vertical' is for a fluid phase alone (floods, lakes); a case with "
+                             "a solid phase takes 'bed_normal'")
         if self.erosion.law != "none" and not dtm:
             raise ValueError(f"erosion law '{self.erosion.law}' needs bed type 'dtm'")
         if self.bed.type == "inclined_plane" and d == 1:

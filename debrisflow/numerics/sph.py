@@ -288,3 +288,74 @@ def cfl_dt(l, c, vel, nreal, cfl):
             if d < dt:
                 dt = d
     return cfl * dt
+
+
+@njit(cache=True, parallel=True)
+def surface_gradient_rhs(pos, vel, V, h, l, eta, c, nreal, offs, nbr, kernel, dim, alpha, beta, g, acc):
+    """Acceleration of a fluid alone under the vertical (Saint-Venant) pressure,
+    in a well-balanced difference form (m/s^2):
+
+        d v_I/dt = -g B_I^-1 sum_J (V_J / h_J) (eta_J - eta_I) gradW(r_IJ, (l_I + l_J)/2) + viscosity,
+        B_I = -sum_J (V_J / h_J) F_IJ r_IJ r_IJ^T   (F = W'/r, r_IJ = x_I - x_J),
+
+    eta = h + Z the free-surface elevation (m) at the particles (ghosts: their
+    parent's). The sum is the SPH gradient of eta made exact for a constant,
+    and B^-1 (the renormalisation of Randles & Libersky) makes it exact for a
+    linear eta too, also at a front where the kernel is cut off. A lake at rest
+    over any bed (eta uniform) feels no force at all, whatever the particle
+    arrangement. Not pairwise antisymmetric, so momentum is kept only to the
+    discretisation error (bed_normal, the default, is conservative).
+    Monaghan's viscosity as in :func:`momentum_rhs`.
+    """
+    eps2 = 0.01
+    for i in prange(nreal):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        vxi = vel[i, 0]
+        vyi = vel[i, 1]
+        li = l[i]
+        gx = 0.0
+        gy = 0.0
+        bxx = 0.0
+        bxy = 0.0
+        byy = 0.0
+        vx_ = 0.0
+        vy_ = 0.0
+        for m in range(offs[i], offs[i + 1]):
+            j = nbr[m]
+            if j == i:
+                continue
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            lb = 0.5 * (li + l[j])
+            w, F, _d = kernel_all(kernel, dim, r, lb)
+            if F == 0.0:
+                continue
+            vh = V[j] / h[j]
+            de = eta[j] - eta[i]
+            gx += vh * de * F * dx
+            gy += vh * de * F * dy
+            bxx -= vh * F * dx * dx
+            bxy -= vh * F * dx * dy
+            byy -= vh * F * dy * dy
+            if alpha > 0.0 or beta > 0.0:
+                vr = (vxi - vel[j, 0]) * dx + (vyi - vel[j, 1]) * dy
+                if vr < 0.0:
+                    mu = lb * vr / (r * r + eps2 * lb * lb)
+                    hb = 0.5 * (h[i] + h[j])
+                    cb = 0.5 * (c[i] + c[j])
+                    Pi = (-alpha * cb * mu + beta * mu * mu) / hb
+                    vx_ -= V[j] * Pi * F * dx
+                    vy_ -= V[j] * Pi * F * dy
+        if dim == 1:
+            if bxx > 1e-3:
+                gx /= bxx
+        else:
+            det = bxx * byy - bxy * bxy
+            if det > 1e-3 * (bxx + byy) ** 2 and det > 0.0:
+                ex = (byy * gx - bxy * gy) / det
+                gy = (-bxy * gx + bxx * gy) / det
+                gx = ex
+        acc[i, 0] = -g * gx + vx_
+        acc[i, 1] = -g * gy + vy_
