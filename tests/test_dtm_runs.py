@@ -17,7 +17,7 @@ import pytest
 
 from debrisflow.api import load_case, run_case
 from debrisflow.config.loader import CaseError
-from debrisflow.terrain import Terrain, generated, inclined_plane, load_dtm, write_geotiff
+from debrisflow.terrain import generated, inclined_plane, load_dtm, write_geotiff
 from debrisflow.verification.exact import paraboloid, relative_l1
 from debrisflow.verification.runner import run_dict
 

@@ -4,7 +4,6 @@ state and leaves its results marked incomplete (never looking complete)."""
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from debrisflow import api, engine
 from debrisflow.io import open_results
