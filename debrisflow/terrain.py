@@ -58,6 +58,18 @@ class Terrain:
         if self.zx is None:
             self.zx, self.zy, self.zxx, self.zxy, self.zyy = derivatives(self.z, self.dx)
 
+    def fields(self) -> np.ndarray:
+        """Z and its derivatives stacked (6, ny, nx), built once and kept
+        (sampling runs several times a step; call :meth:`changed` after
+        editing z or the derivatives)."""
+        if getattr(self, "_stack", None) is None:
+            self._stack = np.stack([self.z, self.zx, self.zy, self.zxx, self.zxy, self.zyy])
+        return self._stack
+
+    def changed(self) -> None:
+        """Forget the stacked fields (z or its derivatives were replaced)."""
+        self._stack = None
+
     @property
     def shape(self) -> Tuple[int, int]:
         return self.z.shape
@@ -80,8 +92,7 @@ class Terrain:
         y = np.ascontiguousarray(y, dtype=np.float64)
         out = np.empty((6, x.size))
         inside = np.empty(x.size, dtype=np.bool_)
-        stack = np.stack([self.z, self.zx, self.zy, self.zxx, self.zxy, self.zyy])
-        _bilinear(stack, self.x0, self.y0, self.dx, x.ravel(), y.ravel(), out, inside)
+        _bilinear(self.fields(), self.x0, self.y0, self.dx, x.ravel(), y.ravel(), out, inside)
         keys = ("z", "zx", "zy", "zxx", "zxy", "zyy")
         res = {k: out[i].reshape(x.shape) for i, k in enumerate(keys)}
         res["inside"] = inside.reshape(x.shape)
@@ -380,6 +391,7 @@ class TerrainWindow:
         t = self.terrain
         t.z = self.z_original - depth
         t.zx, t.zy, t.zxx, t.zxy, t.zyy = derivatives(t.z, t.dx)
+        t.changed()
 
 
 def _rio_window(row, col, nrows, ncols):
