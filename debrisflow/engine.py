@@ -558,9 +558,8 @@ def _run(setup: Setup, observers) -> RunStats:
     mismatch = eng.match_initial_heights()
     note = ""
     if mismatch > 1e-6:
-        note = (f"the initial heights of the surface-elevation regions match the surface to "
-                         f"{mismatch:.2g} (relative) only: a slope break of the bed at the particle scale; "
-                         "a lake at rest may move at the corresponding speed")
+        note = (f"the initial heights of the surface-elevation regions match the surface to {mismatch:.2g} "
+                "(relative) only: a slope break of the bed at the particle scale; a lake at rest may move")
     if setup.rasters:
         from .io.rasters import RasterAccumulator
 
