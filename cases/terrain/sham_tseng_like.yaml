@@ -57,7 +57,10 @@ numerics:
   particle_spacing: 0.5        # (m): about 760 particles per phase
 
 time:
-  end: 200.0                   # (s), a safety net: the run stops at rest
+  end: 120.0                   # (s): the front stops at 348 m by 40 s; pore water draining from
+                               # the deposit (and thin grains it drags) still moves at up to
+                               # 0.5 m/s, so the stop criterion (every particle below 0.01 m/s)
+                               # is not met before the end
   snapshot_interval: 10.0
   stop: {}
 
