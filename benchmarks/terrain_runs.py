@@ -75,6 +75,7 @@ def main():
         row["total_s"] = statistics.median(r["total_s"] for r in runs)
         row["particle_steps_per_s"] = row["particles"] * row["steps"] / row["engine_s"]
         row["case"] = name
+        row["date"] = time.strftime("%Y-%m-%d")
         rows.append(row)
         print(json.dumps(row))
     meta = {"repeats": args.repeats, "threads": args.threads, "machine": platform.machine(),
@@ -82,20 +83,33 @@ def main():
             "date": time.strftime("%Y-%m-%d")}
     out = ROOT / "benchmarks" / "results"
     out.mkdir(parents=True, exist_ok=True)
-    (out / "terrain_runs.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    old = out / "terrain_runs.json"
+    if old.is_file():  # keep the rows of the cases not run this time (each row records its own date)
+        done = {r["case"] for r in rows}
+        rows = [r for r in json.loads(old.read_text())["rows"] if r["case"] not in done] + rows
+    for r in rows:
+        r.setdefault("date", meta["date"])
+    rows.sort(key=lambda r: CASES.index(r["case"]) if r["case"] in CASES else len(CASES))
+    old.write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     lines = ["# Terrain cases, timed", "",
              f"`python benchmarks/terrain_runs.py --repeats {args.repeats} --threads {args.threads}` "
-             f"({meta['date']}, numba {meta['numba']}, {args.threads} thread(s); wall times are medians of "
-             f"{args.repeats} run(s) on a shared 2-core machine).", "",
-             "| case | particles | steps | simulated (s) | status | engine wall (s) | run_case wall (s) | "
+             f"(numba {meta['numba']}, {args.threads} thread(s); wall times are medians of "
+             f"{args.repeats} run(s) on a shared 2-core machine; rows of cases run separately keep their "
+             "own date).", "",
+             "| case | date | particles | steps | simulated (s) | status | engine wall (s) | run_case wall (s) | "
              "particle steps/s | travel angle (deg) | runout (m) | deposit (m^3) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ta = f"{r['travel_angle_deg']:.1f}" if r["travel_angle_deg"] is not None else "-"
         ro = f"{r['runout_horizontal_m']:.0f}" if r["runout_horizontal_m"] is not None else "-"
         dep = f"{r['deposit_volume_m3']:.0f}" if r["deposit_volume_m3"] is not None else "-"
-        lines.append(f"| {r['case']} | {r['particles']:,} | {r['steps']:,} | {r['simulated_s']:.1f} | {r['status']} | "
+        lines.append(f"| {r['case']} | {r['date']} | {r['particles']:,} | {r['steps']:,} | {r['simulated_s']:.1f} | {r['status']} | "
                      f"{r['engine_s']:.1f} | {r['total_s']:.1f} | {r['particle_steps_per_s']:.3g} | {ta} | {ro} | {dep} |")
+    lines += ["", "simulated: where the run ended, at rest (`stopped_at_rest`: kinetic energy below 1e-4 of its "
+              "peak and every particle slower than 0.01 m/s) or at `time.end` (`complete`: the fronts had stopped "
+              "but pore water draining from the deposit still moved faster than that). particle steps/s: "
+              "particles x steps / engine wall time (both phases counted). Runout and travel angle from the "
+              "highest release point to the farthest deposit cell (report.json `terrain`)."]
     (out / "terrain_runs.md").write_text("\n".join(lines) + "\n")
 
 
