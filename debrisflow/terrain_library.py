@@ -232,6 +232,25 @@ def bump_lake(cell_size: float = 0.1, length: float = 25.0, width: float = 10.0,
     return generated(z, (0.0, length), (-width / 2, width / 2), cell_size, crs)
 
 
+def smooth_bump(cell_size: float = 0.1, length: float = 25.0, width: float = 10.0, centre_x: float = 10.0,
+                centre_y: float = 0.0, amplitude: float = 0.2, radius: float = 1.5,
+                crs: str = LOCAL_CRS) -> Terrain:
+    """A smooth (C-infinity) radial bump in a flat box, for the lake at rest
+    over a DTM: Z = amplitude exp(-r^2 / radius^2), r from (centre_x,
+    centre_y), in 0 <= x <= length, -width/2 <= y <= width/2 (m). By default
+    0.2 m high, slope at most 0.2 / radius sqrt(2/e) = 0.11. Unlike
+    :func:`bump_lake` (MODEL.md V7's max(0, ...) bump, with a slope break at
+    its rim), its slopes vary smoothly at every scale, so SPH summation heights
+    can follow the lake's depth exactly (cases/verification/v7_lake_over_bump.yaml)."""
+    _positive(length=length, width=width, amplitude=amplitude, radius=radius, cell_size=cell_size)
+    _cells((round(length / cell_size) + 1) * (round(width / cell_size) + 1), cell_size)
+
+    def z(X, Y):
+        return amplitude * np.exp(-((X - centre_x) ** 2 + (Y - centre_y) ** 2) / radius**2)
+
+    return generated(z, (0.0, length), (-width / 2, width / 2), cell_size, crs)
+
+
 def bump_lake_water(terrain: Terrain, surface: float = 0.5, measured: str = "vertical") -> np.ndarray:
     """Water depth of a lake at rest of free surface ``surface`` (m) on the
     terrain's grid: vertical depth max(0, surface - Z), or bed-normal
@@ -528,6 +547,7 @@ GENERATORS: Dict[str, Callable[..., Terrain]] = {
     "plane": plane,
     "plane_to_flat": plane_to_flat,
     "bump_lake": bump_lake,
+    "smooth_bump": smooth_bump,
     "usgs_flume": usgs_flume,
     "sham_tseng_like": sham_tseng_like,
 }
