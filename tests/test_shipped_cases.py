@@ -140,7 +140,7 @@ def test_case_runs(path, tmp_path):
         assert abs(mass["lost"]) <= 1e-12 * mass["initial"], (phase, mass)
     if case.output.plots:
         assert result.plot_paths and all(p.is_file() for p in result.plot_paths)
-    if case.bed.type == "dtm":  # the hazard mapper's rasters and the terrain report
+    if case.bed.type == "dtm" and case.output.rasters:  # the hazard mapper's rasters and the terrain report
         for name in ("elevation", "max_flow_depth", "max_velocity", "max_pressure", "arrival_time",
                      "release_thickness", "deposit_thickness"):
             assert (tmp_path / "rasters" / f"{name}.tif").is_file(), name

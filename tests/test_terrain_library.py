@@ -11,7 +11,8 @@ from debrisflow import terrain_library as tl
 from debrisflow.io.inputs import check_release, polygons_on_grid
 from debrisflow.terrain import Terrain, TerrainError
 
-COARSE = {"plane": 5.0, "plane_to_flat": 2.0, "bump_lake": 0.5, "usgs_flume": 0.5, "sham_tseng_like": 5.0}
+COARSE = {"plane": 5.0, "plane_to_flat": 2.0, "bump_lake": 0.5, "smooth_bump": 0.5, "usgs_flume": 0.5,
+          "sham_tseng_like": 5.0}
 
 
 def _deg(t):
@@ -82,6 +83,18 @@ def test_plane_to_flat_sharp_kink_and_arc():
                             transition_radius=R)
     assert rel.info["z_c"] == pytest.approx(-rel.info["x_c"] * math.tan(math.radians(30)))
     assert rel.volume == pytest.approx(_bed_volume(wide, rel), rel=0.05)  # 8 x 7.3 cells
+
+
+def test_smooth_bump():
+    """0.2 m at its centre (a cell centre), 0.2/e at one radius, slope at most 0.2 sqrt(2/e)/1.5 = 0.11."""
+    ter = tl.smooth_bump(cell_size=0.1)
+    xs, ys = ter.cell_centres()
+    i, j = int(np.argmin(np.abs(ys))), int(np.argmin(np.abs(xs - 10.0)))
+    assert ter.z[i, j] == pytest.approx(0.2, abs=1e-12)
+    j1 = int(np.argmin(np.abs(xs - 11.5)))
+    assert ter.z[i, j1] == pytest.approx(0.2 / np.e, rel=1e-9)
+    slope = np.hypot(ter.zx, ter.zy)
+    assert slope.max() == pytest.approx(0.2 * np.sqrt(2 / np.e) / 1.5, rel=2e-2)
 
 
 def test_bump_lake():
@@ -185,7 +198,7 @@ def test_sham_tseng_like_geometry():
 
 def test_build_errors_name_the_field_and_the_choices():
     with pytest.raises(TerrainError, match=r"bed\.generated\.name: 'flume' is not a known terrain; known: bump_lake, "
-                                           r"plane, plane_to_flat, sham_tseng_like, usgs_flume"):
+                                           r"plane, plane_to_flat, sham_tseng_like, smooth_bump, usgs_flume"):
         tl.build("flume", 1.0)
     with pytest.raises(TerrainError, match=r"bed\.generated\.parameters: 'angle' is not a parameter of terrain "
                                            r"'plane'; its parameters: angle_deg \(default 30\.0\), length"):
