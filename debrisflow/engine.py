@@ -47,6 +47,26 @@ NEWTON_MAXIT = 30
 CELL_MARGIN = 1.1  # search radius = support * margin, so that l may grow by 10% within a stage (else the lists are rebuilt)
 
 
+class StageClock:
+    """Wall time per stage of the run loop (s), for the throughput benchmark:
+    ``lap(name)`` adds the time since the previous lap (or ``start``) to name."""
+
+    STAGES = ("neighbours", "heights", "interpolation", "forces", "integration", "local_step", "terrain",
+              "output")
+
+    def __init__(self):
+        self.total = {k: 0.0 for k in self.STAGES}
+        self._t = _time.perf_counter()
+
+    def start(self) -> None:
+        self._t = _time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        t = _time.perf_counter()
+        self.total[name] += t - self._t
+        self._t = t
+
+
 class RunFailed(RuntimeError):
     """A non-finite value, a collapsing step or a similar breakdown."""
 
@@ -125,16 +145,21 @@ class Engine:
         self.rasters = None  # a RasterAccumulator, set by _run when the case writes rasters
         self.removed: Dict[str, int] = {}
         self.removed_volume: Dict[str, float] = {}
+        self.clock = StageClock()
         self.metric = self.terrain is not None
         self.vertical = setup.vertical  # Saint-Venant on the map (well balanced); metric factors off
         self._no_metric = np.zeros((1, 3))
+        self._flat_geo: Dict[str, Geometry] = {}
 
     def geometry(self, k: str, pos: np.ndarray, vel: np.ndarray) -> Geometry:
         """The bed under the particles of phase k at (pos, vel)."""
         n = pos.shape[0]
-        if not self.metric:
-            g = self._g_n[k]
-            return Geometry(g, g, self._g_t[k], self._no_metric, np.ones(n), np.zeros((n, 2)))
+        if not self.metric:  # uniform: built once per phase (and particle count), shared by the evaluations
+            geo = self._flat_geo.get(k)
+            if geo is None or geo.cos.shape[0] != n or geo.gn is not self._g_n[k]:
+                g = self._g_n[k]
+                geo = self._flat_geo[k] = Geometry(g, g, self._g_t[k], self._no_metric, np.ones(n), np.zeros((n, 2)))
+            return geo
         b = self.terrain.sample(pos[:, 0], pos[:, 1])
         if self.vertical:  # the bed enters through eta = h + Z (sph.surface_gradient_rhs)
             g = np.full(n, self.s.g)
@@ -154,6 +179,8 @@ class Engine:
         the other phase's velocity, which only the local step at the start of
         a step uses (the later Runge-Kutta stages skip it)."""
         s = self.s
+        clk = self.clock
+        clk.start()
         ev: Dict[str, PhaseEval] = {}
         margin = CELL_MARGIN
         for attempt in range(4):
@@ -176,16 +203,19 @@ class Engine:
                 n = pos[k].shape[0]
                 V = self._ext(self.V[k], par)
                 offs, nbr = self._neighbours(("own", k), P, rads[k], n, P, grids[k])
+                clk.lap("neighbours")
                 l = self.l[k]
                 h = np.empty(n)
                 om = np.empty(n)
                 bad += sph.summation_heights(P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, n, offs, nbr, s.kernel,
                                              s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om)
+                clk.lap("heights")
                 v_all = np.vstack([vel[k], mirror_velocity(vel[k], gn, par)]) if par.size else vel[k]
                 l_now = l.copy()  # self.l[k] is updated in place by the next evaluation's Newton
                 ev[k] = PhaseEval(P, v_all, V, l_now, h, om, np.zeros(n), np.zeros((n, 2)), np.empty(n),
                                   np.empty((n, 2)), n, par, gn, (offs, nbr), None,
                                   self._ext(l_now, par), self._ext(h, par), self.geometry(k, pos[k], vel[k]))
+                clk.lap("terrain" if self.metric else "heights")
             if bad == 0:
                 break
             margin *= 1.5
@@ -194,13 +224,16 @@ class Engine:
         if self.two:
             for k, o in (("solid", "fluid"), ("fluid", "solid")):
                 a, b = ev[k], ev[o]
+                clk.lap("interpolation")
                 offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o])
+                clk.lap("neighbours")
                 a.cross = (offs, nbr)
                 sph.cross_interpolate(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, offs, nbr, s.kernel, s.dim,
                                       s.consistent_cross, a.h_oth, grad[k])
                 if step_start and self.local:
                     sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, offs, nbr,
                                         s.kernel, s.dim, a.v_oth)
+            clk.lap("interpolation")
         # pressures and accelerations
         for k in self.names:
             e = ev[k]
@@ -228,6 +261,7 @@ class Engine:
             sph.momentum_rhs(e.pos, e.vel, e.V, e.h_all, e.l_all, self._ext(e.om, par),
                              self._ext(p, par), self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim,
                              s.alpha, s.beta, kappa_g, grad[k], e.geo.gt, self.metric, e.geo.ginv, e.acc)
+        clk.lap("forces")
         return ev
 
     def _neighbours(self, key, qpos, qrad, nq, spos, grid):
@@ -250,6 +284,8 @@ class Engine:
         """One full step of size dt from the state evaluated in ev1."""
         a, b = self.a_tab, self.b_tab
         ns = len(b)
+        clk = self.clock
+        clk.start()
         kx = {k: [self.vel[k]] for k in self.names}
         kv = {k: [ev1[k].acc] for k in self.names}  # each evaluation allocates its own acc
         for st in range(1, ns):
@@ -257,6 +293,7 @@ class Engine:
             for k in self.names:
                 ps[k] = self.pos[k] + dt * sum(a[st, j] * kx[k][j] for j in range(st) if a[st, j] != 0.0)
                 vs[k] = self.vel[k] + dt * sum(a[st, j] * kv[k][j] for j in range(st) if a[st, j] != 0.0)
+            clk.lap("integration")
             evs = self.evaluate(ps, vs, step_start=False)
             for k in self.names:
                 kx[k].append(vs[k])
@@ -265,9 +302,11 @@ class Engine:
         for k in self.names:
             pos_new[k] = self.pos[k] + dt * sum(b[j] * kx[k][j] for j in range(ns))
             vel_new[k] = self.vel[k] + dt * sum(b[j] * kv[k][j] for j in range(ns))
+        clk.lap("integration")
         if self.local:
             vel_star = vel_new
             vel_new = self._local_step(ev1, vel_star, dt)
+            clk.lap("local_step")
             for k in self.names:
                 pos_new[k] += 0.5 * dt * (vel_new[k] - vel_star[k])
                 rest = np.all(self.vel[k] == 0.0, axis=1) & np.all(vel_new[k] == 0.0, axis=1)
@@ -283,6 +322,7 @@ class Engine:
         self.pos, self.vel = pos_new, vel_new
         self.t += dt
         self.step += 1
+        clk.lap("integration")
 
     def _local_step(self, ev1, vel_star, dt):
         s = self.s
@@ -567,6 +607,7 @@ def _run(setup: Setup, observers) -> RunStats:
         eng.rasters.erosion = eng.erosion
         eng.rasters.set_release(eng.grid_phases())
         stats.outputs["rasters"] = eng.rasters
+    eng.clock = clk = StageClock()  # the loop only (not the set-up above)
     t0 = _time.perf_counter()
     snaps = list(setup.snapshot_times)
     isnap = 0
@@ -582,6 +623,7 @@ def _run(setup: Setup, observers) -> RunStats:
                     for k, m in done.items():
                         stats.splits[k] = stats.splits.get(k, 0) + m
                     ev = eng.evaluate(eng.pos, eng.vel)
+            clk.start()
             eps_t = 1e-9 * max(1.0, setup.t_end)
             if isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t:
                 emit("on_snapshot", eng.snapshot(ev))
@@ -593,6 +635,7 @@ def _run(setup: Setup, observers) -> RunStats:
                 next_mon = eng.t + setup.monitor_interval
             ke = eng.kinetic_energy() if setup.stop_ke_fraction > 0 else 0.0
             ke_peak = max(ke_peak, ke)
+            clk.lap("output")
             if eng.t >= setup.t_end - eps_t:
                 stats.status = "complete"
                 break
@@ -622,16 +665,21 @@ def _run(setup: Setup, observers) -> RunStats:
                 dt = 0.5 * (target - eng.t)
             eng.advance(ev, dt)
             if eng.metric:
+                clk.start()
                 shift = eng.follow_terrain()
                 if shift is not None:
                     eng.regrid(shift)
                 if eng.erosion is not None:
                     eng.erode(dt)
+                clk.lap("terrain")
                 if eng.rasters is not None:
                     eng.rasters.update(eng.t, eng.grid_phases())
+                clk.lap("output")
             stats.dt_min = min(stats.dt_min, dt)
             stats.dt_max = max(stats.dt_max, dt)
+            clk.start()
             emit("on_progress", eng.t, setup.t_end, dt, eng.step, sum(eng.V[k].size for k in eng.names))
+            clk.lap("output")
     except KeyboardInterrupt:
         stats.status, stats.message = "interrupted", f"interrupted (Ctrl-C) at t = {eng.t:.6g} s"
         _emit_last(eng, emit)
@@ -642,6 +690,7 @@ def _run(setup: Setup, observers) -> RunStats:
         eng.rasters.set_final(eng.grid_phases(), setup.deposit_speed)
     if eng.erosion is not None:
         stats.eroded_volume = {k: float(eng.erosion.eroded_volume.get(k, 0.0)) for k in eng.names}
+    stats.stage_times = dict(clk.total)
     stats.end_time = eng.t
     stats.steps = eng.step
     stats.wall_time = _time.perf_counter() - t0

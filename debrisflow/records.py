@@ -66,6 +66,7 @@ class RunStats:
     removed_volume: Dict[str, float] = field(default_factory=dict)  # their volume (m^3)
     eroded_volume: Dict[str, float] = field(default_factory=dict)  # bed entrained into each phase (m^3)
     splits: Dict[str, int] = field(default_factory=dict)  # particles split into 7 (2D stretched fronts)
+    stage_times: Dict[str, float] = field(default_factory=dict)  # wall time per stage of the loop (s)
     outputs: Dict[str, object] = field(default_factory=dict, repr=False)  # e.g. "rasters": the accumulator (not serialised)
 
     def as_dict(self) -> dict:
@@ -82,6 +83,7 @@ class RunStats:
             "removed_volume": dict(self.removed_volume),
             "eroded_volume": dict(self.eroded_volume),
             "splits": dict(self.splits),
+            "stage_times": dict(self.stage_times),
         }
 
 
