@@ -32,9 +32,9 @@ import numpy as np
 
 from . import diagnostics as diag
 from .numerics import sph
-from .numerics.integrators import tableau
+from .numerics.integrators import REAL_AXIS_LIMIT, tableau
 from .numerics.kernels import SUPPORT
-from .numerics.local_step import local_update
+from .numerics.local_step import explicit_sources, local_update
 from .numerics.neighbours import build_grid, grid_frame, neighbour_list
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms
@@ -44,6 +44,7 @@ from .setup import Setup
 
 NEWTON_TOL = 1e-8
 NEWTON_MAXIT = 30
+EXPLICIT_SAFETY = 0.9  # of the real-axis stability limit, for explicit drag
 CELL_MARGIN = 1.1  # search radius = support * margin, so that l may grow by 10% within a stage (else the lists are rebuilt)
 
 
@@ -93,6 +94,7 @@ class PhaseEval:
     l_all: Optional[np.ndarray] = None  # l and h extended to the ghost rows
     h_all: Optional[np.ndarray] = None
     geo: Optional["Geometry"] = None  # the bed under the real particles
+    rate: Optional[np.ndarray] = None  # drag relaxation rate (1/s), explicit source terms only
 
 
 @dataclass
@@ -136,7 +138,9 @@ class Engine:
         self.r = r
         self.a_tab, self.b_tab = tableau(setup.integrator)
         self.has_walls = setup.walls_1d.shape[0] > 0 or setup.walls_2d.shape[0] > 0
-        self.local = (self.two and setup.drag_law != 0) or setup.solid_law != 0 or setup.fluid_law != 0
+        sources = (self.two and setup.drag_law != 0) or setup.solid_law != 0 or setup.fluid_law != 0
+        self.explicit = setup.explicit_sources and sources  # drag and friction in every stage's right-hand side
+        self.local = sources and not self.explicit  # else in one local implicit step per step
         self._g_t = {k: np.broadcast_to(setup.g_t, (p.n, 2)).copy() for k, p in setup.phases.items()}
         self._g_n = {k: np.full(p.n, setup.g_n) for k, p in setup.phases.items()}
         self.terrain = setup.terrain  # a TerrainWindow on a DTM bed, else None
@@ -230,7 +234,7 @@ class Engine:
                 a.cross = (offs, nbr)
                 sph.cross_interpolate(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, offs, nbr, s.kernel, s.dim,
                                       s.consistent_cross, a.h_oth, grad[k])
-                if step_start and self.local:
+                if (step_start and self.local) or self.explicit:
                     sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, offs, nbr,
                                         s.kernel, s.dim, a.v_oth)
             clk.lap("interpolation")
@@ -261,6 +265,12 @@ class Engine:
             sph.momentum_rhs(e.pos, e.vel, e.V, e.h_all, e.l_all, self._ext(e.om, par),
                              self._ext(p, par), self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim,
                              s.alpha, s.beta, kappa_g, grad[k], e.geo.gt, self.metric, e.geo.ginv, e.acc)
+            if self.explicit:
+                e.rate = np.empty(e.n)
+                explicit_sources(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, vel[k], e.v_oth,
+                                 self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.drag_law, s.drag_p[0],
+                                 s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law,
+                                 s.n_manning, e.acc, e.rate)
         clk.lap("forces")
         return ev
 
@@ -278,7 +288,14 @@ class Engine:
 
     # ------------------------------------------------------------------ step
     def dt_cfl(self, ev) -> float:
-        return min(sph.cfl_dt(self.l[k], ev[k].c, self.vel[k], ev[k].n, self.s.cfl) for k in self.names)
+        """CFL step; with explicit drag also 0.9 of the scheme's real-axis
+        stability limit over the largest drag relaxation rate."""
+        dt = min(sph.cfl_dt(self.l[k], ev[k].c, self.vel[k], ev[k].n, self.s.cfl) for k in self.names)
+        if self.explicit:
+            lam = max(float(ev[k].rate.max(initial=0.0)) for k in self.names)
+            if lam > 0.0:
+                dt = min(dt, EXPLICIT_SAFETY * REAL_AXIS_LIMIT[self.s.integrator] / lam)
+        return dt
 
     def advance(self, ev1: Dict[str, PhaseEval], dt: float) -> None:
         """One full step of size dt from the state evaluated in ev1."""

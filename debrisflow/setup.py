@@ -97,6 +97,7 @@ class Setup:
     terrain: Optional[object] = None
     curvature: bool = True
     vertical: bool = False  # DTM with bed.pressure: vertical (Saint-Venant, well balanced)
+    explicit_sources: bool = False  # numerics.source_terms: explicit (the paper's scheme, a baseline)
     release_top: Optional[np.ndarray] = None  # (x, y, z) of the highest initial particle (m)
     erosion: Optional[object] = None  # erosion state on the DTM grid, None when off
     rasters: bool = False
@@ -348,6 +349,7 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         split_max_factor=num.splitting.max_particles_factor, phases=phases,
         terrain=window, curvature=getattr(case.bed, "curvature", True),
         vertical=window is not None and case.bed.pressure == "vertical",
+        explicit_sources=num.source_terms == "explicit",
         erosion=(TS.make_erosion(case.erosion, window, Path(base_dir), {k: p.density for k, p in phases.items()},
                                  warnings) if window is not None else None),
         release_top=TS.release_top(phases) if window is not None else None,

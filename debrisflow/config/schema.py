@@ -503,6 +503,14 @@ class Numerics(Strict):
         "still one feels no lattice ripple), or 'auto': conservative with drag (the phases move together), "
         "consistent without. Default auto.",
     )
+    source_terms: Literal["implicit", "explicit"] = Field(
+        "implicit",
+        description="Drag and basal friction: 'implicit', one local implicit step per particle after the "
+        "explicit part (drag exact, Coulomb as a projection: the time step is set by the CFL condition "
+        "alone and a deposit stops exactly), or 'explicit', added to the right-hand side of every stage as "
+        "the paper does, with the time step also limited by the drag's stiffness (a baseline for the "
+        "benchmarks; a stopped deposit chatters). Default implicit.",
+    )
     min_solid_fraction: float = Field(
         0.05,
         gt=0.0,

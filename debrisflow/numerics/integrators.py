@@ -24,6 +24,12 @@ TABLEAUX = {
 }
 
 
+#: Where each scheme's stability region meets the negative real axis: a decay
+#: rate lambda is stable for lambda dt <= this (euler 2, Heun 2, SSP-RK3 2.51,
+#: RK4 2.785). Used when drag is explicit (numerics.source_terms: explicit).
+REAL_AXIS_LIMIT = {"euler": 2.0, "ssprk2": 2.0, "ssprk3": 2.5127, "rk4": 2.7853}
+
+
 def tableau(name: str):
     """(a, b) of the named scheme; KeyError lists the known ones."""
     try:

@@ -152,3 +152,61 @@ def local_update(is_solid, n, h_own, h_oth, g_n, v_own_n, v_own_s, v_oth_n, v_ot
                                       v_own_n[i, 0], v_own_n[i, 1], v_own_s[i, 0], v_own_s[i, 1], sx, sy)
             out[i, 0] = c_
             out[i, 1] = d
+
+
+V_EPS = 1e-6  # m/s: the explicit Coulomb term's direction v / sqrt(|v|^2 + V_EPS^2)
+
+
+@njit(cache=True, parallel=True)
+def explicit_sources(is_solid, n, h_own, h_oth, g_n, v_own, v_oth, rho_s, rho_w, drag_law, drag_p0, drag_p1,
+                     s_law, tan_phi, xi, stress_mode, w_law, n_manning, acc, rate):
+    """The paper's treatment (``numerics.source_terms: explicit``, the baseline
+    of the work-precision benchmark): drag and basal friction as explicit
+    accelerations added to the right-hand side of every Runge-Kutta stage,
+
+        a_s += k (v_w - v_s) / m_s - (F_c + c_s |v_s|^2) v_s / sqrt(|v_s|^2 + eps^2) / m_s,
+        a_w -= k (v_w - v_s) / m_w - c_w |v_w|^2 v_w / |v_w| / m_w,
+
+    (k = h C_d, m = rho h per unit area), with the sign chatter of an explicit
+    Coulomb term at rest. ``rate`` gets the drag relaxation rate
+    lambda = k (1/m_s + 1/m_w) (1/s) per particle, which limits the time step."""
+    for i in prange(n):
+        if is_solid:
+            h_s = h_own[i]
+            h_w = h_oth[i]
+        else:
+            h_s = h_oth[i]
+            h_w = h_own[i]
+        h = h_s + h_w
+        m_s = rho_s * h_s
+        m_w = rho_w * h_w
+        k = 0.0
+        if drag_law != 0 and h > 0.0 and m_s > TINY and m_w > TINY:
+            k = h * drag_coefficient(drag_law, drag_p0, drag_p1, h_w / h, rho_s, rho_w, g_n[i])
+            rate[i] = k * (1.0 / m_s + 1.0 / m_w)
+        else:
+            rate[i] = 0.0
+        dvx = v_oth[i, 0] - v_own[i, 0]
+        dvy = v_oth[i, 1] - v_own[i, 1]
+        vx = v_own[i, 0]
+        vy = v_own[i, 1]
+        u = math.sqrt(vx * vx + vy * vy)
+        if is_solid:
+            if m_s <= TINY:
+                continue
+            ax = k * dvx / m_s
+            ay = k * dvy / m_s
+            sig = solid_normal_stress(stress_mode, rho_s, rho_w, g_n[i], h_s)
+            Fc, c_s = solid_basal(s_law, tan_phi, xi, sig, rho_s, g_n[i], h_s, h)
+            f = (Fc + c_s * u * u) / (m_s * math.sqrt(u * u + V_EPS * V_EPS))
+            acc[i, 0] += ax - f * vx
+            acc[i, 1] += ay - f * vy
+        else:
+            if m_w <= TINY:
+                continue
+            ax = k * dvx / m_w
+            ay = k * dvy / m_w
+            c_w = fluid_basal(w_law, n_manning, rho_w, g_n[i], h)
+            f = c_w * u / m_w
+            acc[i, 0] += ax - f * vx
+            acc[i, 1] += ay - f * vy
