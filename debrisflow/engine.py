@@ -471,10 +471,17 @@ class Engine:
             self.V[k] = best_V[k]
         return best
 
-    def max_speed(self) -> float:
-        if self.metric:
-            return max(float(self.speed(k).max(initial=0.0)) for k in self.names)
-        return max(diag.max_speed(self.vel[k]) for k in self.names)
+    def max_speed(self, ev=None, min_height: float = 0.0) -> float:
+        """Largest particle speed (m/s); with ``min_height`` > 0 (and the
+        evaluation ``ev`` of the current state) over the particles whose
+        height is at least that (m)."""
+        out = 0.0
+        for k in self.names:
+            sp = self.speed(k, ev[k].geo if ev is not None else None)
+            if min_height > 0.0 and ev is not None:
+                sp = sp[ev[k].h * ev[k].geo.cos >= min_height]
+            out = max(out, float(sp.max(initial=0.0)))
+        return out
 
     def kinetic_energy(self) -> float:
         if self.metric:
@@ -658,11 +665,12 @@ def _run(setup: Setup, observers) -> RunStats:
                 break
             if (setup.stop_ke_fraction > 0 and eng.t >= setup.stop_min_time and ke_peak > 0
                     and ke <= setup.stop_ke_fraction * ke_peak and eng.step > 0
-                    and eng.max_speed() <= setup.stop_max_speed):
+                    and eng.max_speed(ev, setup.stop_min_height) <= setup.stop_max_speed):
                 stats.status = "stopped_at_rest"
                 stats.message = (f"flow at rest at t = {eng.t:.4g} s: kinetic energy {ke:.3g} J below "
                                  f"{setup.stop_ke_fraction:g} of its peak {ke_peak:.3g} J and no particle "
-                                 f"faster than {setup.stop_max_speed:g} m/s")
+                                 + (f"deeper than {setup.stop_min_height:g} m " if setup.stop_min_height > 0 else "")
+                                 + f"faster than {setup.stop_max_speed:g} m/s")
                 if isnap == 0 or snaps[isnap - 1] < eng.t - eps_t:
                     emit("on_snapshot", eng.snapshot(ev))
                 emit("on_monitor", eng.monitor(ev, dt))

@@ -82,6 +82,7 @@ class Setup:
     stop_ke_fraction: float
     stop_min_time: float
     stop_max_speed: float
+    stop_min_height: float
     max_steps: int
     # output
     front_threshold: float
@@ -341,7 +342,8 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         t_end=t.end, snapshot_times=_snapshot_times(t),
         monitor_interval=out.monitor_interval or t.end / 200.0,
         stop_ke_fraction=stop.kinetic_energy_fraction if stop else 0.0,
-        stop_min_time=stop.min_time if stop else 0.0, stop_max_speed=stop.max_speed if stop else 0.0, max_steps=t.max_steps,
+        stop_min_time=stop.min_time if stop else 0.0, stop_max_speed=stop.max_speed if stop else 0.0,
+        stop_min_height=stop.min_height if stop else 0.0, max_steps=t.max_steps,
         front_threshold=out.front_threshold, deposit_speed=out.deposit_speed, runout_direction=rd,
         threads=num.threads,
         split_enabled=num.splitting.enabled and d == 2,

@@ -54,7 +54,9 @@ numerics:
 time:
   end: 200.0                   # (s), a safety net: the run stops at rest
   snapshot_interval: 10.0
-  stop: {}
+  stop:
+    min_height: 0.01           # (m): pore water draining from the deposit in a film of millimetres
+                               # keeps moving long after the debris has stopped
 
 output:
   directory: runs/ryggfonn

@@ -57,12 +57,12 @@ numerics:
   particle_spacing: 0.5        # (m): about 760 particles per phase
 
 time:
-  end: 120.0                   # (s): the front stops at 348 m by 40 s; pore water draining from
-                               # the deposit (and thin grains it drags) still moves at up to
-                               # 0.5 m/s, so the stop criterion (every particle below 0.01 m/s)
-                               # is not met before the end
+  end: 120.0                   # (s): the front stops at 348 m by 40 s, but pore water draining
+                               # from the deposit drags thin grains along at a few cm/s, so the
+                               # stop criterion is not met before the end
   snapshot_interval: 10.0
-  stop: {}
+  stop:
+    min_height: 0.01           # (m): films thinner than this do not count
 
 output:
   directory: runs/sham_tseng_like

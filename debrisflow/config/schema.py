@@ -558,6 +558,13 @@ class StopCriterion(Strict):
     min_time: float = Field(
         0.0, ge=0.0, description="Never stop before this simulated time (s). Default 0."
     )
+    min_height: float = Field(
+        0.0,
+        ge=0.0,
+        description="Only particles at least this deep (m, the phase's height) count for `max_speed`: "
+        "with pore water draining from a deposit in a film of millimetres, set it to the front threshold "
+        "(0.01) so that the run stops once everything deeper is at rest. Default 0 (every particle).",
+    )
 
 
 class Time(Strict):

@@ -1,0 +1,136 @@
+"""Throughput of the engine in 2D, 1,000 to 1,000,000 particles: particle
+updates per second, wall time per step split by stage, peak memory per
+particle, one thread against two.
+
+    python benchmarks/throughput.py [--sizes 1000 10000 100000 1000000] [--steps 10] [--threads 1 2]
+
+The scene: a flat-bed dam break, a square column 1 m deep released at rest
+(one phase: water; two phases: solid and water with Anderson drag, Coulomb
+30 deg), Wendland C2 at eta 2 (the 2D defaults). Each (size, phases,
+threads) runs in its own process (so its peak RSS is its own): the case is
+lowered, the engine built and run for a few warm-up steps (JIT cache loaded,
+neighbour bounds settled), then ``steps`` steps are timed with the engine's
+stage clock (engine.StageClock). Particle updates per second count every
+phase's particles: particles x steps / wall time. Memory: peak RSS of the
+process minus that of the same process after importing and compiling (a run
+of 400 particles), per particle. Writes benchmarks/results/throughput.{json,md}.
+The machine is shared (2 cores): ratios within one run are what to read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def case(n_target: int, phases: int) -> dict:
+    """A square column of about n_target particles per phase."""
+    side = 10.0
+    dx = side / math.sqrt(n_target)
+    ph = {"fluid": {"density": 1000.0}}
+    heights = {"h_s": 0.0, "h_w": 1.0}
+    extra = {}
+    if phases == 2:
+        ph["solid"] = {"density": 2000.0, "basal": {"law": "coulomb", "friction_angle_deg": 30.0}}
+        heights = {"h_s": 0.4, "h_w": 0.6}
+        extra["drag"] = {"law": "anderson", "terminal_velocity": 1e-2, "exponent": 1.0}
+    return dict(dimension=2, phases=ph, **extra,
+                initial=[dict(region=dict(shape="rectangle", x_min=-side / 2, x_max=side / 2, y_min=-side / 2,
+                                          y_max=side / 2), **heights)],
+                numerics=dict(particle_spacing=dx), time=dict(end=100.0))
+
+
+def rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
+
+
+def one(n_target: int, phases: int, threads: int, steps: int) -> dict:
+    """Run in this process and return the measurements."""
+    import numba
+
+    from debrisflow.config.schema import Case
+    from debrisflow.engine import Engine, StageClock
+    from debrisflow.setup import lower
+
+    numba.set_num_threads(threads)
+
+    def engine_for(n):
+        return Engine(lower(Case.model_validate(case(n, phases))))
+
+    def advance(eng, k):
+        for _ in range(k):
+            ev = eng.evaluate(eng.pos, eng.vel)
+            dt = min(eng.dt_cfl(ev), 0.01)
+            eng.advance(ev, dt)
+
+    small = engine_for(400)
+    advance(small, 3)  # compile / load every kernel
+    base = rss_mb()
+    eng = engine_for(n_target)
+    n = sum(eng.V[k].size for k in eng.names)
+    advance(eng, 3)
+    eng.clock = StageClock()
+    t0 = time.perf_counter()
+    advance(eng, steps)
+    wall = time.perf_counter() - t0
+    peak = rss_mb()
+    return {"target": n_target, "phases": phases, "threads": threads, "particles": n, "steps": steps,
+            "wall_s": wall, "per_step_s": wall / steps, "updates_per_s": n * steps / wall,
+            "ns_per_particle_step": 1e9 * wall / (n * steps),
+            "stages_per_step_s": {k: v / steps for k, v in eng.clock.total.items()},
+            "peak_rss_mb": peak, "rss_above_base_mb": peak - base,
+            "bytes_per_particle": (peak - base) * 1024 * 1024 / n}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[1000, 10000, 100000, 1000000])
+    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--threads", type=int, nargs="*", default=[1, 2])
+    ap.add_argument("--phases", type=int, nargs="*", default=[1, 2])
+    ap.add_argument("--one", type=int, nargs=3, metavar=("N", "PHASES", "THREADS"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.one:
+        print(json.dumps(one(*args.one, args.steps)))
+        return
+    rows = []
+    for phases in args.phases:
+        for n in args.sizes:
+            for th in args.threads:
+                steps = max(3, min(args.steps, int(args.steps * 100000 / max(n, 1)) or 3))
+                out = subprocess.run([sys.executable, __file__, "--one", str(n), str(phases), str(th),
+                                      "--steps", str(steps)], check=True, capture_output=True, text=True,
+                                     env={**__import__("os").environ, "NUMBA_NUM_THREADS": str(max(args.threads))})
+                row = json.loads(out.stdout.strip().splitlines()[-1])
+                rows.append(row)
+                print(json.dumps({k: row[k] for k in ("particles", "phases", "threads", "per_step_s",
+                                                      "updates_per_s", "bytes_per_particle")}), flush=True)
+    res = ROOT / "benchmarks" / "results"
+    res.mkdir(parents=True, exist_ok=True)
+    (res / "throughput.json").write_text(json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=1))
+    stages = ("neighbours", "heights", "interpolation", "forces", "integration", "local_step", "output")
+    lines = ["# Throughput, 2D flat-bed dam break", "",
+             f"`python benchmarks/throughput.py` ({time.strftime('%Y-%m-%d')}; shared 2-core machine; "
+             "one process per row; timed steps after 3 warm-up steps). Updates/s count every phase's particles.",
+             "", "| phases | particles | threads | steps | s/step | updates/s | ns/particle-step | bytes/particle | "
+             + " | ".join(f"{s} (ms/step)" for s in stages) + " |",
+             "|" + "---|" * (8 + len(stages))]
+    for r in rows:
+        st = r["stages_per_step_s"]
+        lines.append(f"| {r['phases']} | {r['particles']:,} | {r['threads']} | {r['steps']} | {r['per_step_s']:.4g} | "
+                     f"{r['updates_per_s']:.3g} | {r['ns_per_particle_step']:.0f} | {r['bytes_per_particle']:.0f} | "
+                     + " | ".join(f"{1e3 * st.get(s, 0.0):.3g}" for s in stages) + " |")
+    (res / "throughput.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
