@@ -4,6 +4,7 @@ state and leaves its results marked incomplete (never looking complete)."""
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from debrisflow import api, engine
 from debrisflow.io import open_results
@@ -57,3 +58,38 @@ def test_non_finite_state_stops_the_run(tmp_path, monkeypatch):
     last = results.snapshot(-1)
     assert np.isfinite(last.phases["solid"]["velocity"]).all()
     assert (tmp_path / "snapshots.h5").read_bytes() == before  # the earlier result is untouched
+
+
+def _film_case(min_height):
+    """A dry block sliding to rest (Coulomb 30 deg, 2 m/s) and, 20 m away, a
+    water film 5 mm deep drifting at 0.05 m/s (frictionless: it never stops)."""
+    stop = {"min_time": 0.1}
+    if min_height is not None:
+        stop["min_height"] = min_height
+    return dict(
+        dimension=1,
+        phases=dict(solid=dict(density=2000.0, basal=dict(law="coulomb", friction_angle_deg=30.0),
+                               basal_normal_stress="total"),
+                    fluid=dict(density=1000.0)),
+        initial=[dict(region=dict(shape="interval", x_min=0.0, x_max=10.0), h_s=1.0, h_w=0.0, velocity=[2.0]),
+                 dict(region=dict(shape="interval", x_min=30.0, x_max=40.0), h_s=0.0, h_w=0.005,
+                      velocity=[0.05])],
+        numerics=dict(particle_spacing=0.1),
+        time=dict(end=3.0, stop=stop),
+    )
+
+
+def test_stop_min_height_ignores_thin_films():
+    """The block stops after 2 / (tan(30) g) = 0.35 s. Counting every particle
+    the run goes on to its end (3 s) because the film drifts at 0.05 m/s;
+    with time.stop.min_height = 0.01 m it stops at rest before 2 s."""
+    from debrisflow.verification.runner import run_dict
+
+    full = run_dict(_film_case(None))
+    assert full.stats.status == "complete" and full.stats.end_time == pytest.approx(3.0)
+    thin = run_dict(_film_case(0.01))
+    assert thin.stats.status == "stopped_at_rest", thin.stats.message
+    assert 0.35 <= thin.stats.end_time < 2.0  # measured 1.19 s: the block's ends slump a little longer
+    assert "deeper than 0.01 m" in thin.stats.message
+    s = thin.last.phases["solid"]
+    assert np.abs(s["velocity"]).max() <= 0.01
