@@ -116,17 +116,25 @@ def main():
                                                       "updates_per_s", "bytes_per_particle")}), flush=True)
     res = ROOT / "benchmarks" / "results"
     res.mkdir(parents=True, exist_ok=True)
-    (res / "throughput.json").write_text(json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=1))
+    old = res / "throughput.json"
+    for r in rows:
+        r["date"] = time.strftime("%Y-%m-%d")
+    if old.is_file():  # keep the rows of other (target, phases, threads), e.g. a separate 10^6 run
+        key = lambda r: (r["target"], r["phases"], r["threads"])  # noqa: E731
+        done = {key(r) for r in rows}
+        rows = [r for r in json.loads(old.read_text())["rows"] if key(r) not in done] + rows
+    rows.sort(key=lambda r: (r["phases"], r["target"], r["threads"]))
+    old.write_text(json.dumps({"rows": rows}, indent=1))
     stages = ("neighbours", "heights", "interpolation", "forces", "integration", "local_step", "output")
     lines = ["# Throughput, 2D flat-bed dam break", "",
-             f"`python benchmarks/throughput.py` ({time.strftime('%Y-%m-%d')}; shared 2-core machine; "
-             "one process per row; timed steps after 3 warm-up steps). Updates/s count every phase's particles.",
-             "", "| phases | particles | threads | steps | s/step | updates/s | ns/particle-step | bytes/particle | "
+             "`python benchmarks/throughput.py` (shared 2-core machine; one process per row; timed steps after "
+             "3 warm-up steps; rows run separately keep their own date). Updates/s count every phase's particles.",
+             "", "| date | phases | particles | threads | steps | s/step | updates/s | ns/particle-step | bytes/particle | "
              + " | ".join(f"{s} (ms/step)" for s in stages) + " |",
-             "|" + "---|" * (8 + len(stages))]
+             "|" + "---|" * (9 + len(stages))]
     for r in rows:
         st = r["stages_per_step_s"]
-        lines.append(f"| {r['phases']} | {r['particles']:,} | {r['threads']} | {r['steps']} | {r['per_step_s']:.4g} | "
+        lines.append(f"| {r['date']} | {r['phases']} | {r['particles']:,} | {r['threads']} | {r['steps']} | {r['per_step_s']:.4g} | "
                      f"{r['updates_per_s']:.3g} | {r['ns_per_particle_step']:.0f} | {r['bytes_per_particle']:.0f} | "
                      + " | ".join(f"{1e3 * st.get(s, 0.0):.3g}" for s in stages) + " |")
     (res / "throughput.md").write_text("\n".join(lines) + "\n")

@@ -35,7 +35,7 @@ from .numerics import sph
 from .numerics.integrators import REAL_AXIS_LIMIT, tableau
 from .numerics.kernels import SUPPORT
 from .numerics.local_step import explicit_sources, local_update
-from .numerics.neighbours import build_grid, grid_frame, neighbour_list
+from .numerics.neighbours import build_grid, grid_frame, neighbour_list, splice_rows
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms
 from .numerics.walls import enforce, make_ghosts, mirror_velocity
@@ -45,6 +45,7 @@ from .setup import Setup
 NEWTON_TOL = 1e-8
 NEWTON_MAXIT = 30
 EXPLICIT_SAFETY = 0.9  # of the real-axis stability limit, for explicit drag
+EXTEND_FRACTION = 0.05  # up to this share of a phase's particles outgrowing their lists: extend those rows only
 CELL_MARGIN = 1.1  # search radius = support * margin, so that l may grow by 10% within a stage (else the lists are rebuilt)
 
 
@@ -211,9 +212,14 @@ class Engine:
                 l = self.l[k]
                 h = np.empty(n)
                 om = np.empty(n)
-                bad += sph.summation_heights(P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, n, offs, nbr, s.kernel,
-                                             s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om)
+                flags = np.zeros(n, dtype=np.int64)
+                nbad = sph.summation_heights(P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, n, offs, nbr, s.kernel,
+                                             s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om, flags)
                 clk.lap("heights")
+                if nbad and not self.has_walls and nbad <= EXTEND_FRACTION * n:
+                    offs, nbr, nbad, grids[k] = self._extend_rows(k, P, V, rads[k], n, grids[k], offs, nbr, h, om,
+                                                                  flags)
+                bad += nbad
                 v_all = np.vstack([vel[k], mirror_velocity(vel[k], gn, par)]) if par.size else vel[k]
                 l_now = l.copy()  # self.l[k] is updated in place by the next evaluation's Newton
                 ev[k] = PhaseEval(P, v_all, V, l_now, h, om, np.zeros(n), np.zeros((n, 2)), np.empty(n),
@@ -274,11 +280,57 @@ class Engine:
         clk.lap("forces")
         return ev
 
+    def _extend_rows(self, k, P, V, rad, n, grid, offs, nbr, h, om, flags):
+        """The few particles whose l outgrew their neighbour list (an edge at
+        the start, a thinning front): widen their search radius (in ``rad``,
+        so that the cross-phase lists see it too) by 1.5 and redo only their
+        Newton solves, up to three times; returns the spliced list, how many
+        still need more (then the caller rebuilds all) and the grid.
+
+        The lists must stay symmetric (j in i's row iff i in j's: the pair
+        forces are antisymmetric only then, and the searches use
+        max(rad_i, rad_j)), so the rows rebuilt are those of the widened
+        particles and of every particle their new radius reaches; the grid
+        is rebuilt because its levels are chosen by the radii."""
+        s = self.s
+        clk = self.clock
+        for _ in range(3):
+            rows = np.nonzero(flags)[0]
+            if rows.size == 0:
+                break
+            rad[rows] = np.minimum(1.5 * rad[rows], SUPPORT * self.l_cap[k][rows])
+            grid = build_grid(P, rad, *grid_frame([P], [rad]))
+            _, reach = neighbour_list(P[rows], rad[rows], rows.size, P, grid, 0)
+            touched = np.union1d(rows, reach)
+            sub_offs, sub_nbr = neighbour_list(P[touched], rad[touched], touched.size, P, grid, 0)
+            offs, nbr = splice_rows(offs, nbr, touched, sub_offs, sub_nbr)
+            clk.lap("neighbours")
+            flags[rows] = 0
+            nbad = sph.summation_heights_rows(rows, P, V, self.l[k], self.l_cap[k], rad[:n] / SUPPORT, offs, nbr,
+                                              s.kernel, s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om,
+                                              flags)
+            clk.lap("heights")
+            if nbad == 0:
+                break
+        return offs, nbr, int(flags.sum()), grid
+
+    BOUNDED_FILL_SLACK = 2.0  # the one-scan fill's rows may hold at most this times the last list's entries
+    BOUNDED_FILL_MAX = 16_000_000  # ... and at most this many entries (128 MB)
+
     def _neighbours(self, key, qpos, qrad, nq, spos, grid):
-        """neighbour_list with a one-scan bound from the previous list of this kind."""
-        offs, nbr = neighbour_list(qpos, qrad, nq, spos, grid, self._kmax.get(key, 0))
+        """neighbour_list with a one-scan bound from the previous list of this
+        kind. The bound is the largest row seen (plus 25 %), so its buffer is
+        nq x kmax: where a few particles (a thin front's large l) have many
+        more neighbours than the bulk, that buffer would dwarf the list (and
+        at 10^6 particles run to gigabytes), and the two-pass count/fill is
+        used instead (measured: one scan is ~20 % faster at equal rows, up to
+        5 times slower once its buffer outgrows the caches)."""
+        kmax, total = self._kmax.get(key, (0, 0))
+        if nq * kmax > self.BOUNDED_FILL_SLACK * total or nq * kmax > self.BOUNDED_FILL_MAX:
+            kmax = 0
+        offs, nbr = neighbour_list(qpos, qrad, nq, spos, grid, kmax)
         if nq:
-            self._kmax[key] = int(1.25 * np.diff(offs).max()) + 4
+            self._kmax[key] = (int(1.25 * np.diff(offs).max()) + 4, int(offs[-1]))
         return offs, nbr
 
     @staticmethod

@@ -183,7 +183,7 @@ def test_summation_heights_on_calibrated_lattice(name, k, eta, dim):
         offs, nbr = neighbour_list(pos, rad, n, pos, g)
         h, om = np.empty(n), np.empty(n)
         bad = sph.summation_heights(pos, V, l, 100.0 * l0, rad / SUPPORT, n, offs, nbr, k, dim, eta, 1e-8, 30,
-                                    True, h, om)
+                                    True, h, om, np.zeros(n, dtype=np.int64))
         if bad == 0:
             break
         margin *= 1.5
@@ -373,3 +373,17 @@ def test_gather_kernels_identical_with_1_and_2_threads():
         assert np.array_equal(p1[k], p2[k]) and np.array_equal(v1[k], v2[k])
     # and the step actually did something
     assert np.abs(p1["solid"] - _two_phase_setup().phases["solid"].pos).max() > 1e-4
+
+
+def test_splice_rows_replaces_only_the_listed_rows():
+    """CSR rows 1 and 3 of a 4-row list replaced; the others unchanged."""
+    from debrisflow.numerics.neighbours import splice_rows
+
+    offs = np.array([0, 2, 3, 5, 6], dtype=np.int64)
+    nbr = np.array([10, 11, 12, 13, 14, 15], dtype=np.int64)
+    rows = np.array([1, 3], dtype=np.int64)
+    sub_offs = np.array([0, 3, 4], dtype=np.int64)
+    sub_nbr = np.array([20, 21, 22, 23], dtype=np.int64)
+    o, n = splice_rows(offs, nbr, rows, sub_offs, sub_nbr)
+    assert o.tolist() == [0, 2, 5, 7, 8]
+    assert n.tolist() == [10, 11, 20, 21, 22, 13, 14, 23]

@@ -192,3 +192,33 @@ def neighbour_list(qpos, qrad, nq, spos, grid, kmax=0):
     nbr = np.empty(offs[-1], dtype=np.int64)
     _fill(*args, offs, nbr)
     return offs, nbr
+
+
+@njit(cache=True)
+def splice_rows(offs, nbr, rows, sub_offs, sub_nbr):
+    """The CSR list (offs, nbr) with the rows listed in ``rows`` (ascending)
+    replaced by those of (sub_offs, sub_nbr), row t of which is rows[t]."""
+    n = offs.shape[0] - 1
+    new_offs = np.empty(n + 1, dtype=np.int64)
+    new_offs[0] = 0
+    t = 0
+    for i in range(n):
+        if t < rows.shape[0] and rows[t] == i:
+            new_offs[i + 1] = new_offs[i] + sub_offs[t + 1] - sub_offs[t]
+            t += 1
+        else:
+            new_offs[i + 1] = new_offs[i] + offs[i + 1] - offs[i]
+    out = np.empty(new_offs[n], dtype=np.int64)
+    t = 0
+    for i in range(n):
+        p = new_offs[i]
+        if t < rows.shape[0] and rows[t] == i:
+            for m in range(sub_offs[t], sub_offs[t + 1]):
+                out[p] = sub_nbr[m]
+                p += 1
+            t += 1
+        else:
+            for m in range(offs[i], offs[i + 1]):
+                out[p] = nbr[m]
+                p += 1
+    return new_offs, out

@@ -55,48 +55,68 @@ def _own_sums(i, li, pos, V, offs, nbr, kernel, dim):
     return hs, dsum
 
 
+@njit(cache=True, inline="always")
+def _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h, h_out, om_out, bad):
+    """Newton on l for particle i (see summation_heights); writes l[i], h_out[i],
+    om_out[i] and bad[i] (1 if it needed more than its list covers)."""
+    li = l[i]
+    target = V[i] * eta**dim
+    cap = min(l_cap[i], l_list[i])
+    converged = False
+    hs = 0.0
+    dsum = 0.0
+    for it in range(maxit):
+        hs, dsum = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
+        f = hs - target / li**dim
+        fp = dsum + dim * target / li ** (dim + 1)
+        lnew = li - f / fp if fp > 0.0 else eta * (V[i] / hs) ** (1.0 / dim)
+        if lnew < 0.5 * li or lnew > 2.0 * li:
+            lnew = eta * (V[i] / hs) ** (1.0 / dim)
+        lnew = min(lnew, cap)
+        if abs(lnew - li) <= tol * li:
+            converged = True
+            break
+        li = lnew
+    if not converged:
+        hs, dsum = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
+    l[i] = li
+    h_out[i] = hs
+    om = 1.0
+    if grad_h and li < cap:
+        om = max(1.0 + li / (dim * hs) * dsum, 0.2)
+    om_out[i] = om
+    bad[i] = 1 if (li >= l_list[i] and l_cap[i] > l_list[i]) else 0
+
+
 @njit(cache=True, parallel=True)
 def summation_heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, grad_h,
-                      h_out, om_out):
+                      h_out, om_out, bad):
     """Newton solve of h_I = sum_J V_J W(r_IJ, l_I) with l_I = eta (V_I/h_I)^(1/d).
 
     Updates l (in place, rows < nreal), writes h_out and om_out (grad-h factor);
     h and l are returned consistent (the sums are those at the returned l).
     ``l_cap`` is the largest l allowed (thin fronts), ``l_list`` the largest the
-    neighbour list covers. Returns the number of particles that needed more
-    than ``l_list`` (the caller rebuilds the lists with a larger margin).
+    neighbour list covers. ``bad`` (int64, nreal) flags the particles that
+    needed more than ``l_list`` (the caller extends their lists and calls
+    :func:`summation_heights_rows` for them); returns how many.
     """
-    bad = np.zeros(nreal, dtype=np.int64)
     for i in prange(nreal):
-        li = l[i]
-        target = V[i] * eta**dim
-        cap = min(l_cap[i], l_list[i])
-        converged = False
-        hs = 0.0
-        dsum = 0.0
-        for it in range(maxit):
-            hs, dsum = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
-            f = hs - target / li**dim
-            fp = dsum + dim * target / li ** (dim + 1)
-            lnew = li - f / fp if fp > 0.0 else eta * (V[i] / hs) ** (1.0 / dim)
-            if lnew < 0.5 * li or lnew > 2.0 * li:
-                lnew = eta * (V[i] / hs) ** (1.0 / dim)
-            lnew = min(lnew, cap)
-            if abs(lnew - li) <= tol * li:
-                converged = True
-                break
-            li = lnew
-        if not converged:
-            hs, dsum = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
-        l[i] = li
-        h_out[i] = hs
-        om = 1.0
-        if grad_h and li < cap:
-            om = max(1.0 + li / (dim * hs) * dsum, 0.2)
-        om_out[i] = om
-        if li >= l_list[i] and l_cap[i] > l_list[i]:
-            bad[i] = 1
+        _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h, h_out, om_out,
+                    bad)
     return bad.sum()
+
+
+@njit(cache=True, parallel=True)
+def summation_heights_rows(rows, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h,
+                           h_out, om_out, bad):
+    """:func:`summation_heights` for the listed particles only (their lists extended)."""
+    for t in prange(rows.shape[0]):
+        _height_row(rows[t], pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h, h_out,
+                    om_out, bad)
+    out = 0
+    for t in range(rows.shape[0]):
+        out += bad[rows[t]]
+    return out
 
 
 @njit(cache=True, parallel=True)
