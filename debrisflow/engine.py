@@ -96,6 +96,7 @@ class PhaseEval:
     h_all: Optional[np.ndarray] = None
     geo: Optional["Geometry"] = None  # the bed under the real particles
     rate: Optional[np.ndarray] = None  # drag relaxation rate (1/s), explicit source terms only
+    v_sm: Optional[np.ndarray] = None  # own velocity interpolated at the particles (the drag's slip), with drag
 
 
 @dataclass
@@ -139,7 +140,8 @@ class Engine:
         self.r = r
         self.a_tab, self.b_tab = tableau(setup.integrator)
         self.has_walls = setup.walls_1d.shape[0] > 0 or setup.walls_2d.shape[0] > 0
-        sources = (self.two and setup.drag_law != 0) or setup.solid_law != 0 or setup.fluid_law != 0
+        self.drag = self.two and setup.drag_law != 0
+        sources = self.drag or setup.solid_law != 0 or setup.fluid_law != 0
         self.explicit = setup.explicit_sources and sources  # drag and friction in every stage's right-hand side
         self.local = sources and not self.explicit  # else in one local implicit step per step
         self._g_t = {k: np.broadcast_to(setup.g_t, (p.n, 2)).copy() for k, p in setup.phases.items()}
@@ -243,6 +245,7 @@ class Engine:
                 if (step_start and self.local) or self.explicit:
                     sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, offs, nbr,
                                         s.kernel, s.dim, a.v_oth)
+                    a.v_sm = self._own_smoothed(a, a.vel) if self.drag else a.vel
             clk.lap("interpolation")
         # pressures and accelerations
         for k in self.names:
@@ -273,7 +276,8 @@ class Engine:
                              s.alpha, s.beta, kappa_g, grad[k], e.geo.gt, self.metric, e.geo.ginv, e.acc)
             if self.explicit:
                 e.rate = np.empty(e.n)
-                explicit_sources(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, vel[k], e.v_oth,
+                explicit_sources(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, vel[k],
+                                 vel[k] if e.v_sm is None else e.v_sm, e.v_oth,
                                  self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.drag_law, s.drag_p[0],
                                  s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law,
                                  s.n_manning, e.acc, e.rate)
@@ -387,7 +391,8 @@ class Engine:
             if not (np.isfinite(pos_new[k]).all() and np.isfinite(vel_new[k]).all()):
                 bad = np.nonzero(~(np.isfinite(pos_new[k]).all(axis=1) & np.isfinite(vel_new[k]).all(axis=1)))[0]
                 raise RunFailed(f"non-finite position or velocity of {k} particle {int(bad[0])} "
-                                f"at t = {self.t + dt:.6g} s (dt = {dt:.3g} s); {bad.size} particle(s) affected")
+                                f"at t = {self.t + dt:.6g} s (dt = {dt:.3g} s); {bad.size} particle(s) affected: "
+                                + ", ".join(str(int(i)) for i in bad[:8]) + (", ..." if bad.size > 8 else ""))
         self.pos, self.vel = pos_new, vel_new
         self.t += dt
         self.step += 1
@@ -400,19 +405,37 @@ class Engine:
             e = ev1[k]
             v_oth_n = e.v_oth
             v_oth_s = np.zeros_like(e.v_oth)
+            sm_n = sm_s = self.vel[k]  # without drag the slip is not used
             if self.two:
                 o = "fluid" if k == "solid" else "solid"
                 b = ev1[o]
                 offs, nbr = e.cross[0], e.cross[1]
-                vs_all = np.vstack([vel_star[o], mirror_velocity(vel_star[o], b.vmap, b.parent)]) if b.parent.size else vel_star[o]
-                sph.interp_velocity(e.pos, e.l_all, e.n, b.pos, b.V, b.h_all, b.l_all, vs_all, offs, nbr,
-                                    s.kernel, s.dim, v_oth_s)
+                sph.interp_velocity(e.pos, e.l_all, e.n, b.pos, b.V, b.h_all, b.l_all, self._with_ghosts(b, vel_star[o]),
+                                    offs, nbr, s.kernel, s.dim, v_oth_s)
+                if self.drag:
+                    sm_n, sm_s = e.v_sm, self._own_smoothed(e, self._with_ghosts(e, vel_star[k]))
             res = np.empty_like(vel_star[k])
-            local_update(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, self.vel[k], vel_star[k], v_oth_n, v_oth_s,
+            local_update(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, vel_star[k], sm_n, sm_s, v_oth_n, v_oth_s,
                          dt, self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.g, s.drag_law, s.drag_p[0],
                          s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law, s.n_manning,
                          self.metric and not self.vertical, e.geo.slope, e.geo.cos, res)
             out[k] = res
+        return out
+
+    @staticmethod
+    def _with_ghosts(e, v):
+        """Velocities of a phase's real particles extended to its ghost rows."""
+        return np.vstack([v, mirror_velocity(v, e.vmap, e.parent)]) if e.parent.size else v
+
+    def _own_smoothed(self, e, v_all):
+        """A phase's velocity field ``v_all`` (rows as e.pos) interpolated at its
+        own particles by the linear fit that interpolates the other phase
+        (sph.interp_velocity): the drag's slip is the difference of the two
+        fits (numerics/local_step.py, local_update)."""
+        out = np.empty((e.n, 2))
+        offs, nbr = e.own
+        sph.interp_velocity(e.pos, e.l_all, e.n, e.pos, e.V, e.h_all, e.l_all, v_all, offs, nbr, self.s.kernel,
+                            self.s.dim, out)
         return out
 
     def split_stretched(self, ev) -> Dict[str, int]:

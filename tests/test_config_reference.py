@@ -23,4 +23,4 @@ def test_reference_covers_every_field_and_kind():
     assert "## `drag`" in text and "chosen by `law`: `none`, `darcy`, `anderson`" in text
     assert "### `initial[i].region` with `shape: interval`" in text
     assert "`cubic_spline`, `wendland_c2`" in text  # literal values
-    assert "> 0; <= 2" in text  # numeric range of cfl
+    assert "| `smoothing_ratio` | number or null | >= 0.8; <= 3 |" in text  # a numeric range

@@ -24,6 +24,14 @@ from debrisflow.setup import lower
 KERNELS = [("cubic_spline", CUBIC_SPLINE), ("wendland_c2", WENDLAND_C2)]
 
 
+def _solve(m_s, m_w, k, Fc, c_s, c_w, dt, vsn_x, vsn_y, vss_x, vss_y, vwn_x, vwn_y, vws_x, vws_y, sx, sy):
+    """local_solve at a location where the two phases' interpolated velocities
+    are the particles' own (so the slip is v_w - v_s at n and after the
+    explicit part)."""
+    return local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, vss_x, vss_y, vws_x, vws_y, vwn_x - vsn_x, vwn_y - vsn_y,
+                       vws_x - vss_x, vws_y - vss_y, sx, sy)
+
+
 # ---------------------------------------------------------------- kernels
 @pytest.mark.parametrize("name, k", KERNELS)
 @pytest.mark.parametrize("dim", [1, 2])
@@ -212,7 +220,7 @@ def test_local_drag_exact_any_dt(z):
     dt = z / lam
     vs = (0.3, -1.2)
     vw = (1.1, 0.4)
-    a, b, c_, d = local_solve(m_s, m_w, k, 0.0, 0.0, 0.0, dt, vs[0], vs[1], vs[0], vs[1], vw[0], vw[1], vw[0], vw[1], 0.0, 0.0)
+    a, b, c_, d = _solve(m_s, m_w, k, 0.0, 0.0, 0.0, dt, vs[0], vs[1], vs[0], vs[1], vw[0], vw[1], vw[0], vw[1], 0.0, 0.0)
     for comp, (s0, w0, s1, w1) in enumerate([(vs[0], vw[0], a, c_), (vs[1], vw[1], b, d)]):
         p0 = m_s * s0 + m_w * w0
         scale = m_s * abs(s0) + m_w * abs(w0)
@@ -232,7 +240,7 @@ def test_local_drag_with_explicit_increment_reaches_terminal_slip():
     z = 1e3
     dt = z / lam
     a_s, a_w = 0.0, 2.0  # m/s^2, explicit accelerations over the step
-    a, b, c_, d = local_solve(m_s, m_w, k, 0.0, 0.0, 0.0, dt, 0.0, 0.0, a_s * dt, 0.0, 0.0, 0.0, a_w * dt, 0.0, 0.0, 0.0)
+    a, b, c_, d = _solve(m_s, m_w, k, 0.0, 0.0, 0.0, dt, 0.0, 0.0, a_s * dt, 0.0, 0.0, 0.0, a_w * dt, 0.0, 0.0, 0.0)
     terminal = (a_w - a_s) / lam
     assert abs((c_ - a) / terminal - 1.0) <= 1e-12
 
@@ -248,10 +256,10 @@ def test_local_coulomb_sticks_below_bound_and_slides_above():
     d = np.array([0.6, -0.8])
     for frac in (0.0, 0.3, 0.999999):
         v = frac * bound * d
-        out = local_solve(m_s, 0.0, 0.0, Fc, 0.0, 0.0, dt, 0.0, 0.0, v[0], v[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        out = _solve(m_s, 0.0, 0.0, Fc, 0.0, 0.0, dt, 0.0, 0.0, v[0], v[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         assert out[0] == 0.0 and out[1] == 0.0
     v = 3.0 * bound * d
-    out = local_solve(m_s, 0.0, 0.0, Fc, 0.0, 0.0, dt, 0.0, 0.0, v[0], v[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    out = _solve(m_s, 0.0, 0.0, Fc, 0.0, 0.0, dt, 0.0, 0.0, v[0], v[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     assert np.allclose(out[:2], 2.0 * bound * d, rtol=1e-14, atol=0.0)
     # two-phase, both phases at the same velocity (no slip): friction acts on the drag-coupled inertia
     m_w, k = 600.0, 200.0
@@ -260,7 +268,7 @@ def test_local_coulomb_sticks_below_bound_and_slides_above():
     phi1 = -math.expm1(-z) / z
     inv_meff = (m_s + m_w * phi1) / (M * m_s)
     u = 0.4
-    out = local_solve(m_s, m_w, k, Fc, 0.0, 0.0, dt, u, 0.0, u, 0.0, u, 0.0, u, 0.0, 0.0, 0.0)
+    out = _solve(m_s, m_w, k, Fc, 0.0, 0.0, dt, u, 0.0, u, 0.0, u, 0.0, u, 0.0, 0.0, 0.0)
     assert out[0] == pytest.approx(u - dt * Fc * inv_meff, rel=1e-13)
     # the fluid receives the reaction (1 - phi1)/M of the impulse; mixture momentum loses exactly dt F_c
     assert m_s * out[0] + m_w * out[2] == pytest.approx(M * u - dt * Fc, rel=1e-13)
@@ -274,7 +282,7 @@ def test_local_locked_limit_decelerates_mixture():
     m_s, m_w, Fc, dt, k = 800.0, 600.0, 4000.0, 0.01, 1e12
     z = k * (1 / m_s + 1 / m_w) * dt
     u = 1.0
-    out = local_solve(m_s, m_w, k, Fc, 0.0, 0.0, dt, u, 0.0, u, 0.0, u, 0.0, u, 0.0, 0.0, 0.0)
+    out = _solve(m_s, m_w, k, Fc, 0.0, 0.0, dt, u, 0.0, u, 0.0, u, 0.0, u, 0.0, 0.0, 0.0)
     dv = dt * Fc / (m_s + m_w)
     tol = 2.0 * m_w / (m_s * z)
     assert abs((u - out[0]) / dv - 1.0) < tol
@@ -293,7 +301,7 @@ def test_local_coulomb_no_sign_chatter():
     v = np.array([0.123, -0.077])
     speeds = []
     for _ in range(100):
-        out = local_solve(m_s, 0.0, 0.0, Fc, 0.0, 0.0, dt, v[0], v[1], v[0], v[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        out = _solve(m_s, 0.0, 0.0, Fc, 0.0, 0.0, dt, v[0], v[1], v[0], v[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         nv = np.array(out[:2])
         if np.any(nv != 0.0):
             assert np.all(np.sign(nv) == np.sign(v))
@@ -310,7 +318,7 @@ def test_local_coulomb_no_sign_chatter():
     vw = np.array([0.5, 0.0])
     hist_s, hist_w = [], []
     for _ in range(200):
-        a, b, c_, d = local_solve(m_s, m_w, k, Fc, 0.0, 0.0, dt, vs[0], vs[1], vs[0], vs[1], vw[0], vw[1], vw[0], vw[1], 0.0, 0.0)
+        a, b, c_, d = _solve(m_s, m_w, k, Fc, 0.0, 0.0, dt, vs[0], vs[1], vs[0], vs[1], vw[0], vw[1], vw[0], vw[1], 0.0, 0.0)
         vs, vw = np.array([a, b]), np.array([c_, d])
         hist_s.append(vs.copy())
         hist_w.append(vw.copy())

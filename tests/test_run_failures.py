@@ -52,7 +52,9 @@ def test_non_finite_state_stops_the_run(tmp_path, monkeypatch):
     monkeypatch.setattr(engine.Engine, "evaluate", poisoned)
     res = _run(tmp_path, [])
     assert res.status == "failed"
-    assert "non-finite" in res.message and "solid particle 3" in res.message and "t = " in res.message
+    # the NaN reaches the neighbours within the step (the drag's smoothed slip): all are named
+    assert "non-finite" in res.message and "solid particle" in res.message and "t = " in res.message
+    assert "3" in res.message.split("affected: ")[1].split(", ")
     results = open_results(tmp_path)
     assert not results.complete and results.status == "failed"
     last = results.snapshot(-1)

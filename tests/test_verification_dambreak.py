@@ -37,12 +37,16 @@ def _run(name, overrides=()):
     "name, reference, tolerance, overrides",
     [
         ("dambreak_4_2_drag", 60.9, 0.10, ()),
-        ("dambreak_4_2_drag_total_stress", 30.3, 0.10, ()),
+        ("dambreak_4_2_drag_total_stress", 30.3, 0.10, ("numerics.particle_spacing=0.025",)),
         ("dambreak_4_2_dry", 18.0, 0.10, ("numerics.particle_spacing=0.025",)),
     ],
 )
 def test_runout_with_drag_and_dry(name, reference, tolerance, overrides):
-    """With drag both phases stop together at the reference runout (10%)."""
+    """With drag both phases stop together at the reference runout (10%).
+    Measured (both phases, dx = 0.05 / 0.025 m): effective stress 57.7 /
+    59.3 m (reference 60.9), total stress 27.4 / 28.5 m (30.3; at the shipped
+    0.05 m only 1% inside the tolerance, so tested at 0.025 m); the 1 cm
+    front gains 1.2-1.6 m per halving of dx."""
     run = _run(name, overrides)
     for phase in run.last.phases:
         runout = _front(run.last, phase)

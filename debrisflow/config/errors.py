@@ -197,6 +197,8 @@ def _describe(err: Mapping, root: type, data: Any, loc: _Locator) -> Problem:
         if kind and kind.kind == "union":
             allowed = ", ".join(str(a) for a in insp.union_tags(kind))
             details.append(f"write it as a mapping with '{kind.tag}: <one of {allowed}>' and its fields")
+    elif etype == "value_error" and dotted and not isinstance(value, (dict, list)):  # a field's own check
+        head = f"{dotted} = {show_value(value)}: {msg}"
     elif etype == "value_error":
         text = msg if dotted and msg.startswith(dotted) else (f"{dotted}: {msg}" if dotted else msg)
         head = text

@@ -12,15 +12,17 @@ from __future__ import annotations
 import math
 from typing import Annotated, Dict, List, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 G_DEFAULT = 9.81
 
 
 class Strict(BaseModel):
-    """Base: unknown keys are errors, assignment is validated."""
+    """Base: unknown keys are errors, assignment is validated, and NaN or
+    infinite numbers are refused everywhere (a bound like gt=0 alone would
+    let +inf through)."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 # --------------------------------------------------------------------------- bed
@@ -430,6 +432,12 @@ DEFAULT_SMOOTHING_RATIO = {
 }
 #: kernel by dimension (benchmarks/channel_front_2d.md, README "Defaults and why")
 DEFAULT_KERNEL = {1: "cubic_spline", 2: "wendland_c2"}
+#: the largest CFL number at which each integrator is stable (tests/test_stability.py:
+#: a 1D box of sloshing water, 20 s, 700 to 42,000 steps; README "Stability limits");
+#: a larger numerics.cfl is refused
+CFL_LIMIT = {"euler": 0.1, "ssprk2": 0.65, "ssprk3": 1.2, "rk4": 1.5}
+#: numerics.cfl when the case does not give it (benchmarks/results/work_precision.md)
+DEFAULT_CFL = {"euler": 0.05, "ssprk2": 0.4, "ssprk3": 0.8, "rk4": 1.0}
 
 
 class Splitting(Strict):
@@ -485,8 +493,13 @@ class Numerics(Strict):
     integrator: Literal["euler", "ssprk2", "ssprk3", "rk4"] = Field(
         "ssprk2", description="Explicit scheme for the hyperbolic part: euler | ssprk2 | ssprk3 | rk4 (the paper's). Default ssprk2."
     )
-    cfl: float = Field(
-        0.4, gt=0.0, le=2.0, description="CFL number C: dt = C min(l / (sqrt(g_n h) + |v|)) (-). Default 0.4."
+    cfl: Optional[float] = Field(
+        None,
+        gt=0.0,
+        validate_default=True,
+        description="CFL number C: dt = C min(l / (sqrt(g_n h) + |v|)) (-), at most the integrator's "
+        "stability limit (euler 0.1, ssprk2 0.65, ssprk3 1.2, rk4 1.5). Default by integrator: euler 0.05, "
+        "ssprk2 0.4, ssprk3 0.8, rk4 1.0.",
     )
     dt_max: float = Field(0.1, gt=0.0, description="Largest time step (s). Default 0.1.")
     dt_min: float = Field(
@@ -528,6 +541,18 @@ class Numerics(Strict):
     threads: int = Field(
         0, ge=0, description="Numba threads; 0 = automatic (one below 4,000 particles, else all cores). Default 0."
     )
+
+    @field_validator("cfl")
+    @classmethod
+    def _cfl_within_limit(cls, v, info: ValidationInfo):
+        integ = info.data.get("integrator", "ssprk2")
+        if v is None:
+            return DEFAULT_CFL[integ]
+        if v > CFL_LIMIT[integ]:
+            raise ValueError(f"above the stability limit of integrator {integ!r} (measured on a sloshing box, "
+                             f"README 'Stability limits'); allowed: 0 < cfl <= {CFL_LIMIT[integ]:g} with {integ}, "
+                             f"or up to {max(CFL_LIMIT.values()):g} with another integrator")
+        return v
 
     def eta(self, dimension: int) -> float:
         """The smoothing ratio in force: the given one or the default of DEFAULT_SMOOTHING_RATIO."""

@@ -49,12 +49,14 @@ def _implicit_speed(m, u, dtF, dtc):
 
 
 @njit(cache=True)
-def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
-                vsn_x, vsn_y, vss_x, vss_y, vwn_x, vwn_y, vws_x, vws_y, sx, sy):
+def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, vss_x, vss_y, vws_x, vws_y, dnx, dny, dsx, dsy, sx, sy):
     """One location: returns (v_s', v_w') as four floats. See the module doc.
-    (sx, sy): the bed gradient grad Z where velocities are horizontal (map)
-    components on a DTM, so that the speed along the surface is
-    sqrt(|v|^2 + (grad Z . v)^2); 0 in the bed's own frame."""
+    v_s^*, v_w^*: the velocities after the explicit part; (dnx, dny), (dsx,
+    dsy): the slip D = v_w - v_s at the start of the step and after the
+    explicit part (see local_update for how it is formed). (sx, sy): the bed
+    gradient grad Z where velocities are horizontal (map) components on a
+    DTM, so that the speed along the surface is sqrt(|v|^2 + (grad Z . v)^2);
+    0 in the bed's own frame."""
     vsx, vsy, vwx, vwy = vss_x, vss_y, vws_x, vws_y
     inv_meff = 1.0 / m_s if m_s > TINY else 0.0
     resp_w = 0.0
@@ -64,16 +66,13 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
         z = lam * dt
         phi0 = math.exp(-z)
         phi1 = -math.expm1(-z) / z if z > 1e-10 else 1.0 - 0.5 * z
-        dnx = vwn_x - vsn_x
-        dny = vwn_y - vsn_y
-        dx = dnx * phi0 + ((vws_x - vss_x) - dnx) * phi1
-        dy = dny * phi0 + ((vws_y - vss_y) - dny) * phi1
-        ux = (m_s * vss_x + m_w * vws_x) / M
-        uy = (m_s * vss_y + m_w * vws_y) / M
-        vsx = ux - m_w / M * dx
-        vsy = uy - m_w / M * dy
-        vwx = ux + m_s / M * dx
-        vwy = uy + m_s / M * dy
+        # the slip relaxes exactly; its change moves each phase, the mixture velocity kept
+        ddx = dsx - (dnx * phi0 + (dsx - dnx) * phi1)
+        ddy = dsy - (dny * phi0 + (dsy - dny) * phi1)
+        vsx = vss_x + m_w / M * ddx
+        vsy = vss_y + m_w / M * ddy
+        vwx = vws_x - m_s / M * ddx
+        vwy = vws_y - m_s / M * ddy
         inv_meff = (m_s + m_w * phi1) / (M * m_s)
         resp_w = (1.0 - phi1) / M
     if m_s > TINY and (Fc > 0.0 or c_s > 0.0):
@@ -100,13 +99,27 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
 
 
 @njit(cache=True, parallel=True)
-def local_update(is_solid, n, h_own, h_oth, g_n, v_own_n, v_own_s, v_oth_n, v_oth_s, dt,
+def local_update(is_solid, n, h_own, h_oth, g_n, v_own_s, sm_own_n, sm_own_s, v_oth_n, v_oth_s, dt,
                  rho_s, rho_w, g, drag_law, drag_p0, drag_p1,
                  s_law, tan_phi, xi, stress_mode, w_law, n_manning, metric, slope, cos_t, out):
     """Apply :func:`local_solve` at each particle of one phase; writes ``out`` (N x 2).
 
     h_own/h_oth: this phase's / the other phase's height at the particle (m);
-    v_*_n: velocities at the start of the step, v_*_s after the explicit part.
+    v_own_s: the particle's velocity after the explicit part; v_oth_n/_s: the
+    other phase's velocity interpolated at the particle at the start of the
+    step / after the explicit part; sm_own_n/_s: this phase's own velocity
+    interpolated at the particle by the same linear fit (SPH-smoothed).
+
+    The slip is formed from the two interpolated fields, D = v_oth - sm_own
+    (for the solid; the other way round for the fluid), not from the
+    particle's own velocity: with phases locked by drag (v_s = v_w as
+    fields) the particle's velocity differs from the other phase's
+    interpolated one by the interpolation's smoothing error, O(l^2 v''), and a
+    drag that removed that difference every step would smooth the velocity
+    once per step, a diffusion that grows as dt shrinks (measured: the
+    locked dam break's L1 error 3.8e-3 at CFL 0.4, 1.9e-2 at 0.05). The
+    difference of two fits of the same kernel cancels that error, so the
+    step is consistent: no slip, no change, at any dt.
     ``metric`` (a DTM, engine.py): heights are vertical thicknesses (volume per
     map area), velocities map components, g_n the bed-normal gravity; masses
     and forces are then per unit map area, so the Coulomb force per map area
@@ -140,16 +153,19 @@ def local_update(is_solid, n, h_own, h_oth, g_n, v_own_n, v_own_s, v_oth_n, v_ot
             sy = slope[i, 1]
         else:
             c_w = fluid_basal(w_law, n_manning, rho_w, g_n[i], h)
+        sgn = 1.0 if is_solid else -1.0  # D = v_w - v_s
+        dnx = sgn * (v_oth_n[i, 0] - sm_own_n[i, 0])
+        dny = sgn * (v_oth_n[i, 1] - sm_own_n[i, 1])
+        dsx = sgn * (v_oth_s[i, 0] - sm_own_s[i, 0])
+        dsy = sgn * (v_oth_s[i, 1] - sm_own_s[i, 1])
         if is_solid:
-            a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
-                                      v_own_n[i, 0], v_own_n[i, 1], v_own_s[i, 0], v_own_s[i, 1],
-                                      v_oth_n[i, 0], v_oth_n[i, 1], v_oth_s[i, 0], v_oth_s[i, 1], sx, sy)
+            a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, v_own_s[i, 0], v_own_s[i, 1],
+                                      v_oth_s[i, 0], v_oth_s[i, 1], dnx, dny, dsx, dsy, sx, sy)
             out[i, 0] = a
             out[i, 1] = b
         else:
-            a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt,
-                                      v_oth_n[i, 0], v_oth_n[i, 1], v_oth_s[i, 0], v_oth_s[i, 1],
-                                      v_own_n[i, 0], v_own_n[i, 1], v_own_s[i, 0], v_own_s[i, 1], sx, sy)
+            a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, v_oth_s[i, 0], v_oth_s[i, 1],
+                                      v_own_s[i, 0], v_own_s[i, 1], dnx, dny, dsx, dsy, sx, sy)
             out[i, 0] = c_
             out[i, 1] = d
 
@@ -158,8 +174,8 @@ V_EPS = 1e-6  # m/s: the explicit Coulomb term's direction v / sqrt(|v|^2 + V_EP
 
 
 @njit(cache=True, parallel=True)
-def explicit_sources(is_solid, n, h_own, h_oth, g_n, v_own, v_oth, rho_s, rho_w, drag_law, drag_p0, drag_p1,
-                     s_law, tan_phi, xi, stress_mode, w_law, n_manning, acc, rate):
+def explicit_sources(is_solid, n, h_own, h_oth, g_n, v_own, sm_own, v_oth, rho_s, rho_w, drag_law, drag_p0,
+                     drag_p1, s_law, tan_phi, xi, stress_mode, w_law, n_manning, acc, rate):
     """The paper's treatment (``numerics.source_terms: explicit``, the baseline
     of the work-precision benchmark): drag and basal friction as explicit
     accelerations added to the right-hand side of every Runge-Kutta stage,
@@ -169,7 +185,9 @@ def explicit_sources(is_solid, n, h_own, h_oth, g_n, v_own, v_oth, rho_s, rho_w,
 
     (k = h C_d, m = rho h per unit area), with the sign chatter of an explicit
     Coulomb term at rest. ``rate`` gets the drag relaxation rate
-    lambda = k (1/m_s + 1/m_w) (1/s) per particle, which limits the time step."""
+    lambda = k (1/m_s + 1/m_w) (1/s) per particle, which limits the time step.
+    The slip is v_oth - sm_own, the difference of the two phases' interpolated
+    velocities (sm_own: this phase's own, smoothed), as in local_update."""
     for i in prange(n):
         if is_solid:
             h_s = h_own[i]
@@ -186,8 +204,8 @@ def explicit_sources(is_solid, n, h_own, h_oth, g_n, v_own, v_oth, rho_s, rho_w,
             rate[i] = k * (1.0 / m_s + 1.0 / m_w)
         else:
             rate[i] = 0.0
-        dvx = v_oth[i, 0] - v_own[i, 0]
-        dvy = v_oth[i, 1] - v_own[i, 1]
+        dvx = v_oth[i, 0] - sm_own[i, 0]
+        dvy = v_oth[i, 1] - sm_own[i, 1]
         vx = v_own[i, 0]
         vy = v_own[i, 1]
         u = math.sqrt(vx * vx + vy * vy)
