@@ -33,7 +33,6 @@ solid fraction goes to zero; h_w is capped at h_s (1 - f_min) / f_min there.
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from .kernels import kernel_all, kernel_w
