@@ -38,7 +38,7 @@ from .numerics.local_step import explicit_sources, local_update
 from .numerics.neighbours import build_grid, grid_frame, neighbour_list, splice_rows
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms
-from .numerics.walls import enforce, make_ghosts, mirror_velocity
+from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
 from .records import MonitorRow, RunStats, Snapshot
 from .setup import Setup
 
@@ -387,6 +387,13 @@ class Engine:
         if self.has_walls:
             for k in self.names:
                 self.wall_hits += enforce(pos_new[k], vel_new[k], self.pos[k], self.s.walls_1d, self.s.walls_2d)
+                i, w = first_leak(pos_new[k], self.pos[k], self.s.walls_1d, self.s.walls_2d)
+                if i >= 0:
+                    where = (f"wall point {w} (x = {self.s.walls_1d[w]:g} m)" if self.s.walls_1d.shape[0]
+                             else f"wall segment {w}")
+                    raise RunFailed(f"{k} particle {i} left the domain through {where} at t = {self.t + dt:.6g} s "
+                                    f"(dt = {dt:.3g} s), from x = {self.pos[k][i].tolist()} to "
+                                    f"{pos_new[k][i].tolist()} m")
         for k in self.names:
             if not (np.isfinite(pos_new[k]).all() and np.isfinite(vel_new[k]).all()):
                 bad = np.nonzero(~(np.isfinite(pos_new[k]).all(axis=1) & np.isfinite(vel_new[k]).all(axis=1)))[0]

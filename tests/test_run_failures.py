@@ -95,3 +95,30 @@ def test_stop_min_height_ignores_thin_films():
     assert "deeper than 0.01 m" in thin.stats.message
     s = thin.last.phases["solid"]
     assert np.abs(s["velocity"]).max() <= 0.01
+
+
+def test_particle_leaving_through_a_wall_stops_the_run(tmp_path, monkeypatch):
+    """The wall enforcement replaced by one that lets particle 0 of the solid
+    through the back wall (x = -10 m) at the 5th step: the independent check
+    after it stops the run naming the phase, the particle, the wall, the time
+    and the positions, and the results are marked failed with the last good
+    (inside) snapshot."""
+    real = engine.enforce
+    calls = {"n": 0}
+
+    def leaky(pos, vel, pos_old, walls_1d, walls_2d):
+        hits = real(pos, vel, pos_old, walls_1d, walls_2d)
+        calls["n"] += 1
+        if calls["n"] == 9 and pos.shape[0]:  # both phases pass here: the 5th step's solid
+            pos[0, 0] = walls_1d.min() - 0.5
+        return hits
+
+    monkeypatch.setattr(engine, "enforce", leaky)
+    res = _run(tmp_path, [])
+    assert res.status == "failed"
+    assert "solid particle 0 left the domain through wall point 0 (x = -10 m)" in res.message, res.message
+    assert "t = " in res.message and "to [-10.5" in res.message
+    results = open_results(tmp_path)
+    assert not results.complete and results.status == "failed"
+    last = results.snapshot(-1)
+    assert last.phases["solid"]["position"][:, 0].min() > -10.0

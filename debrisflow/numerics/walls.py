@@ -333,6 +333,22 @@ def _enforce_2d(pos, vel, pos_old, segs):
     return hits
 
 
+@njit(cache=True)
+def first_leak(pos, pos_old, walls_1d, walls_2d):
+    """(particle, wall) of the first particle whose step x_old -> x crosses a
+    wall (a point in 1D, a segment in 2D), or (-1, -1): the run-time check,
+    after :func:`enforce`, that no particle left through a wall."""
+    for i in range(pos.shape[0]):
+        for w in range(walls_1d.shape[0]):
+            if (pos_old[i, 0] - walls_1d[w]) * (pos[i, 0] - walls_1d[w]) < 0.0:
+                return i, w
+        if walls_2d.shape[0]:
+            s, _f = _first_crossing(walls_2d, pos_old[i, 0], pos_old[i, 1], pos[i, 0], pos[i, 1], -1)
+            if s >= 0:
+                return i, s
+    return -1, -1
+
+
 def enforce(pos, vel, pos_old, walls_1d, walls_2d):
     """Put back particles that crossed a wall this step; returns how many did."""
     if walls_1d.shape[0]:
