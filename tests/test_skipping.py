@@ -92,8 +92,8 @@ def test_absent_phase_same_answer_as_a_phase_far_away():
     """A dry column alone against the same column with a 1 cm water layer
     100 m away (never within reach: no cross-phase neighbour, so no buoyancy
     and no drag on the grains): the grains' state is the same to 1e-12
-    (measured 0: the grains set the step, their CFL step being ten times the
-    thin layer's)."""
+    (measured 4.8e-15: round-off of the cross-phase sums, which find nothing;
+    the grains set the step, the thin layer's CFL step being longer)."""
     water = dict(region=dict(shape="interval", x_min=100.0, x_max=110.0), h_s=0.0, h_w=0.01)
     alone = run_dict(_column())
     both = run_dict(_column(phases=("solid", "fluid"), mixture=False, extra_regions=(water,)))
@@ -105,12 +105,12 @@ def test_absent_phase_same_answer_as_a_phase_far_away():
 
 
 def test_stop_at_rest_same_deposit_as_running_to_the_end():
-    """A dry column with Coulomb 30 deg stops within ~1.5 s; with
+    """A dry column with Coulomb 30 deg stops within 1 s; with
     time.stop the run ends there ('stopped_at_rest') instead of running to
     10 s, and its deposit is the one the full run ends with: positions and
     heights to 1e-12 (measured identical: a stopped particle's velocity is
-    exactly zero and its position is not touched). The full run takes
-    several times the steps (measured 3,300 against 480)."""
+    exactly zero and its position is not touched). The full run takes nine
+    times the steps (measured 1,212 against 134, stopped at 0.96 s)."""
     full = run_dict(_column(end=10.0))
     stop = run_dict(_column(end=10.0, time=dict(end=10.0, snapshot_interval=2.5,
                                                  stop=dict(kinetic_energy_fraction=1e-4, max_speed=1e-9))))
