@@ -9,7 +9,7 @@ Design (not the full cross product): a default-centred, one-factor-at-a-time
 sweep at every resolution (four or more spacings, halving):
 
 * integrator x CFL: euler at 0.1, ssprk2 at 0.2, 0.4 and 0.65, ssprk3 at 0.6,
-  0.8 and 1.2, rk4 at 0.75, 1.0 and 1.5 (CFL_SWEEP: up to each one's stability limit,
+  0.8 and 1.1, rk4 at 0.75, 1.0 and 1.4 (CFL_SWEEP: up to each one's stability limit,
   debrisflow.config.schema.CFL_LIMIT, which the schema enforces; ssprk2 at 0.4
   is the default);
 * kernel / smoothing ratio: cubic_spline and wendland_c2, each at its default
@@ -167,9 +167,9 @@ CHECKS = {
                resolution="particles"),
 }
 QUICK_SPACINGS = {"V1": [10 / 200, 10 / 400], "V3": [0.2, 0.1], "V5": [0.08, 0.04], "V6": [0.2, 0.1]}
-QUICK_SETTINGS = ["default", "euler cfl0.1", "ssprk3 cfl1.2", "wendland_c2 eta1.3", "viscosity none", BASELINE]
+QUICK_SETTINGS = ["default", "euler cfl0.1", "ssprk3 cfl1.1", "wendland_c2 eta1.3", "viscosity none", BASELINE]
 #: CFL numbers per integrator, up to each one's stability limit (schema.CFL_LIMIT)
-CFL_SWEEP = {"euler": (0.1,), "ssprk2": (0.2, 0.4, 0.65), "ssprk3": (0.6, 0.8, 1.2), "rk4": (0.75, 1.0, 1.5)}
+CFL_SWEEP = {"euler": (0.1,), "ssprk2": (0.2, 0.4, 0.65), "ssprk3": (0.6, 0.8, 1.1), "rk4": (0.75, 1.0, 1.4)}
 
 
 def settings_for(check):

@@ -44,7 +44,7 @@ def test_explicit_drag_step_limit_and_relaxation():
             drag=dict(law="anderson", terminal_velocity=vt, exponent=1.0),
             initial=[dict(region=dict(shape="interval", x_min=-5.0, x_max=5.0), h_s=hs, h_w=hw,
                           solid_velocity=[vs], fluid_velocity=[vw])],
-            numerics=dict(particle_spacing=0.1, integrator="rk4", source_terms="explicit", cfl=1.5, dt_max=dt_max),
+            numerics=dict(particle_spacing=0.1, integrator="rk4", source_terms="explicit", cfl=1.4, dt_max=dt_max),
             time=dict(end=end, snapshot_times=[]))
 
     # the step is set by the largest lambda: the layer's ends, where the summation

@@ -48,10 +48,16 @@ Measured (this engine, ssprk2, CFL 0.4 unless stated; NUMBA_NUM_THREADS=1):
   4.5-5 times the speed), ssprk2 0.65 (0.7: +5-8%, 0.8: +31%, 1.0: blows up
   after ~7 s), ssprk3 1.2 (1.3 blows up), rk4 1.5 (1.6 blows up). 60 s runs
   (3,800-56,000 steps at dx = 0.05) at ssprk2 0.6, ssprk3 1.1, rk4 1.5 and
-  euler 0.1 stay within 1% of the converged speed. An open Ritter dam break
-  tolerates more (ssprk2 1.4, ssprk3 1.8, rk4 >= 2, euler < 0.5). In the 2D
-  box (200 particles, 10 s) euler already gains energy at 0.3 and ssprk2 is
-  noisy at 0.8.
+  euler 0.1 stay within 1% of the converged speed. V1 (Ritter, behind a
+  wall) at fine resolution is stricter: ssprk3 at 1.2 turns noisy from 800
+  particles (L1 2.4e-3, 5.1e-3 at 800 / 1,600 against 5.2e-4, 2.7e-4 at
+  0.8) and rk4 at 1.5 at 3,200 (7.8e-4 against 1.4e-4 at 1.0-1.4), while
+  ssprk3 1.1 and rk4 1.4 still converge at 6,400 (benchmarks/work_precision.md
+  has the sweep). The limits enforced (schema.CFL_LIMIT) are therefore euler
+  0.1, ssprk2 0.65, ssprk3 1.1, rk4 1.4. (Euler at 0.1 is stable but does
+  not converge on V1: L1 9.4e-4 / 1.0e-3 at 1,600 / 3,200 particles.) In the
+  2D box (200 particles, 10 s) euler already gains energy at 0.3 and ssprk2
+  is noisy at 0.8.
 * smallest smoothing ratio (1D Ritter dam break, dx = 0.05 m, 1 s): 0.8, the
   schema's floor, with either kernel (cubic spline: L1 3.5e-3 against 2.2e-3
   at 1.0, lattice noise 5e-7 m; Wendland C2 2.6e-3, 2e-8 m). Forced below

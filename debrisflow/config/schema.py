@@ -433,9 +433,10 @@ DEFAULT_SMOOTHING_RATIO = {
 #: kernel by dimension (benchmarks/channel_front_2d.md, README "Defaults and why")
 DEFAULT_KERNEL = {1: "cubic_spline", 2: "wendland_c2"}
 #: the largest CFL number at which each integrator is stable (tests/test_stability.py:
-#: a 1D box of sloshing water, 20 s, 700 to 42,000 steps; README "Stability limits");
-#: a larger numerics.cfl is refused
-CFL_LIMIT = {"euler": 0.1, "ssprk2": 0.65, "ssprk3": 1.2, "rk4": 1.5}
+#: a 1D box of sloshing water, 20 s, 700 to 42,000 steps, and V1 up to 6,400
+#: particles, where ssprk3 at 1.2 and rk4 at 1.5 turn noisy; README "Stability
+#: limits"); a larger numerics.cfl is refused
+CFL_LIMIT = {"euler": 0.1, "ssprk2": 0.65, "ssprk3": 1.1, "rk4": 1.4}
 #: numerics.cfl when the case does not give it (benchmarks/results/work_precision.md)
 DEFAULT_CFL = {"euler": 0.05, "ssprk2": 0.4, "ssprk3": 0.8, "rk4": 1.0}
 
@@ -498,7 +499,7 @@ class Numerics(Strict):
         gt=0.0,
         validate_default=True,
         description="CFL number C: dt = C min(l / (sqrt(g_n h) + |v|)) (-), at most the integrator's "
-        "stability limit (euler 0.1, ssprk2 0.65, ssprk3 1.2, rk4 1.5). Default by integrator: euler 0.05, "
+        "stability limit (euler 0.1, ssprk2 0.65, ssprk3 1.1, rk4 1.4). Default by integrator: euler 0.05, "
         "ssprk2 0.4, ssprk3 0.8, rk4 1.0.",
     )
     dt_max: float = Field(0.1, gt=0.0, description="Largest time step (s). Default 0.1.")
@@ -549,9 +550,9 @@ class Numerics(Strict):
         if v is None:
             return DEFAULT_CFL[integ]
         if v > CFL_LIMIT[integ]:
-            raise ValueError(f"above the stability limit of integrator {integ!r} (measured on a sloshing box, "
-                             f"README 'Stability limits'); allowed: 0 < cfl <= {CFL_LIMIT[integ]:g} with {integ}, "
-                             f"or up to {max(CFL_LIMIT.values()):g} with another integrator")
+            raise ValueError(f"above the stability limit of integrator {integ!r} (measured, README 'Stability "
+                             f"limits'); allowed: 0 < cfl <= {CFL_LIMIT[integ]:g} with {integ}, or up to "
+                             f"{max(CFL_LIMIT.values()):g} with another integrator")
         return v
 
     def eta(self, dimension: int) -> float:
