@@ -10,8 +10,9 @@ sweep at every resolution (four or more spacings, halving):
 
 * integrator x CFL: euler at 0.1, ssprk2 at 0.2, 0.4 and 0.65, ssprk3 at 0.6,
   0.8 and 1.1, rk4 at 0.75, 1.0 and 1.4 (CFL_SWEEP: up to each one's stability limit,
-  debrisflow.config.schema.CFL_LIMIT, which the schema enforces; ssprk2 at 0.4
-  is the default);
+  debrisflow.config.schema.CFL_LIMIT, which the schema enforces; rk4 at 1.0
+  is the default, chosen from this table: until 2026-12-15 it was ssprk2 at
+  0.4);
 * kernel / smoothing ratio: cubic_spline and wendland_c2, each at its default
   smoothing ratio for the dimension and at one other;
 * shock capturing: Monaghan (alpha 0.5, beta 1, the default), none, and a
@@ -64,8 +65,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from debrisflow.config.schema import (CFL_LIMIT, DEFAULT_CFL, DEFAULT_KERNEL, DEFAULT_SMOOTHING_RATIO,  # noqa: E402
-                                      Numerics)
+from debrisflow.config.schema import (CFL_LIMIT, DEFAULT_CFL, DEFAULT_INTEGRATOR, DEFAULT_KERNEL,  # noqa: E402
+                                      DEFAULT_SMOOTHING_RATIO, Numerics)
 from debrisflow.verification.exact import (RIEMANN_41, mangeney, paraboloid, relative_l1, riemann_41,  # noqa: E402
                                            ritter)
 from debrisflow.verification.runner import run_dict  # noqa: E402
@@ -178,7 +179,7 @@ def settings_for(check):
     out = [("default", "default", {})]
     for integ, cfls in CFL_SWEEP.items():
         for cfl in cfls:
-            if (integ, cfl) != ("ssprk2", 0.4):
+            if (integ, cfl) != (DEFAULT_INTEGRATOR, DEFAULT_CFL[DEFAULT_INTEGRATOR]):
                 out.append((f"{integ} cfl{cfl}", "integrator", dict(integrator=integ, cfl=cfl)))
     other_eta = {("cubic_spline", 1): 1.2, ("wendland_c2", 1): 1.0,
                  ("cubic_spline", 2): 1.5, ("wendland_c2", 2): 1.6}
@@ -205,7 +206,7 @@ def describe(check, over):
     kern = over.get("kernel", DEFAULT_KERNEL[dim])
     visc = over.get("viscosity", dict(type="monaghan", alpha=0.5, beta=1.0))
     vs = "none" if visc["type"] == "none" else f"monaghan {visc.get('alpha', 0.5)}/{visc.get('beta', 1.0)}"
-    integ = over.get("integrator", "ssprk2")
+    integ = over.get("integrator", DEFAULT_INTEGRATOR)
     return dict(integrator=integ, cfl=over.get("cfl", DEFAULT_CFL[integ]), kernel=kern,
                 eta=over.get("smoothing_ratio", DEFAULT_SMOOTHING_RATIO[(kern, dim)]), viscosity=vs,
                 source_terms=over.get("source_terms", "implicit"))
@@ -388,10 +389,12 @@ def summary(rows, meta):
              "5 m of plateau; else everything). V5: the flow depth at the fluid particles; max errors at a "
              "shock are O(the jump) at any resolution and do not converge. Rate = -slope of log error "
              "against log particle spacing (least squares over the valid resolutions; in 2D the particle count "
-             "grows as dx^-2). Design: one factor at a time around the defaults (SSP-RK2, CFL 0.4, cubic "
+             "grows as dx^-2). Design: one factor at a time around the defaults (RK4, CFL 1.0, cubic "
              "spline eta 1.0 in 1D / Wendland C2 eta 2.0 in 2D, Monaghan alpha 0.5 beta 1), each "
              "integrator at CFL numbers up to its stability limit ("
-             + ", ".join(f"{k} {v:g}" for k, v in CFL_LIMIT.items()) + "). Runs that fail (unstable: cut at 4x the default's steps, or "
+             + ", ".join(f"{k} {v:g}" for k, v in CFL_LIMIT.items()) + "; settings above it, run before the "
+             "limits were lowered to what V1 shows here, are marked and left out of the cheapest). "
+             + (meta["relabelled"] + ". " if meta.get("relabelled") else "") + "Runs that fail (unstable: cut at 4x the default's steps, or "
              "non-finite) are marked `failed` and left out of fits and targets.", ""]
     for check, spec in CHECKS.items():
         rs = [r for r in rows if r["check"] == check]
@@ -421,10 +424,12 @@ def summary(rows, meta):
                     cells.append(f"failed ({r['wall_s']:.2f} s)")
                 else:
                     cells.append(f"{r['L1']:.2e} / {r['wall_s']:.2f}{' *' if meets(r) else ''}")
-            lines.append(f"| {n} | {fmt(fit_rate(sr), '{:.2f}')} | {fmt(fit_rate(sr, finest=3), '{:.2f}')} | "
+            above = sr[0]["cfl"] > CFL_LIMIT[sr[0]["integrator"]]
+            label = f"{n} (above the limit: refused)" if above else n
+            lines.append(f"| {label} | {fmt(fit_rate(sr), '{:.2f}')} | {fmt(fit_rate(sr, finest=3), '{:.2f}')} | "
                          f"{fmt(fit_rate(sr, 'L2'), '{:.2f}')} | {fmt(fit_rate(sr, 'max'), '{:.2f}')} | "
                          + " | ".join(cells) + " |")
-        ok = sorted([r for r in rs if meets(r)], key=lambda r: r["wall_s"])
+        ok = sorted([r for r in rs if meets(r) and r["cfl"] <= CFL_LIMIT[r["integrator"]]], key=lambda r: r["wall_s"])
         lines.append("")
         if ok:
             best = ok[0]

@@ -135,6 +135,7 @@ class Engine:
         self.t = 0.0
         self.step = 0
         self.wall_hits = 0
+        self._dt_now = float("nan")  # the step being taken (messages)
         self.two = "solid" in self.names and "fluid" in self.names
         r = self.rho.get("fluid", 0.0) / self.rho["solid"] if "solid" in self.rho else 0.0
         self.r = r
@@ -188,6 +189,8 @@ class Engine:
         s = self.s
         clk = self.clock
         clk.start()
+        for k in self.names:  # a later stage of a step sees the previous stage's state
+            self._check_finite(k, pos[k], vel[k], "in a stage of the step from")
         ev: Dict[str, PhaseEval] = {}
         margin = CELL_MARGIN
         for attempt in range(4):
@@ -355,6 +358,7 @@ class Engine:
 
     def advance(self, ev1: Dict[str, PhaseEval], dt: float) -> None:
         """One full step of size dt from the state evaluated in ev1."""
+        self._dt_now = dt  # for the messages of _check_finite
         a, b = self.a_tab, self.b_tab
         ns = len(b)
         clk = self.clock
@@ -395,11 +399,7 @@ class Engine:
                                     f"(dt = {dt:.3g} s), from x = {self.pos[k][i].tolist()} to "
                                     f"{pos_new[k][i].tolist()} m")
         for k in self.names:
-            if not (np.isfinite(pos_new[k]).all() and np.isfinite(vel_new[k]).all()):
-                bad = np.nonzero(~(np.isfinite(pos_new[k]).all(axis=1) & np.isfinite(vel_new[k]).all(axis=1)))[0]
-                raise RunFailed(f"non-finite position or velocity of {k} particle {int(bad[0])} "
-                                f"at t = {self.t + dt:.6g} s (dt = {dt:.3g} s); {bad.size} particle(s) affected: "
-                                + ", ".join(str(int(i)) for i in bad[:8]) + (", ..." if bad.size > 8 else ""))
+            self._check_finite(k, pos_new[k], vel_new[k], "at the end of the step from")
         self.pos, self.vel = pos_new, vel_new
         self.t += dt
         self.step += 1
@@ -428,6 +428,16 @@ class Engine:
                          self.metric and not self.vertical, e.geo.slope, e.geo.cos, res)
             out[k] = res
         return out
+
+    def _check_finite(self, k, pos, vel, when):
+        """RunFailed naming the phase, the particles, the time and the step if
+        a position or velocity is NaN or infinite."""
+        if np.isfinite(pos).all() and np.isfinite(vel).all():
+            return
+        bad = np.nonzero(~(np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1)))[0]
+        raise RunFailed(f"non-finite position or velocity of {k} particle {int(bad[0])} {when} t = {self.t:.6g} s "
+                        f"(dt = {self._dt_now:.3g} s); {bad.size} particle(s) affected: "
+                        + ", ".join(str(int(i)) for i in bad[:8]) + (", ..." if bad.size > 8 else ""))
 
     @staticmethod
     def _with_ghosts(e, v):

@@ -119,7 +119,7 @@ def test_out_of_range_value_names_the_range(tmp_path):
     msg = error_of(path)
     assert str(path) in msg
     assert f"line {line_of(text, 'cfl: 9')}: numerics.cfl = 9" in msg
-    assert "allowed: 0 < cfl <= 0.65 with ssprk2" in msg  # the default integrator's stability limit
+    assert "allowed: 0 < cfl <= 1.4 with rk4" in msg  # the default integrator's stability limit
     assert described(schema.Numerics, "cfl") in msg  # states the default
 
 
@@ -255,7 +255,7 @@ def test_bad_override_value_names_the_override(tmp_path):
     path = write(tmp_path, BASE)
     msg = error_of(path, ["numerics.cfl=9"])
     assert str(path) in msg
-    assert "--set numerics.cfl=9: numerics.cfl = 9: above the stability limit of integrator 'ssprk2'" in msg
+    assert "--set numerics.cfl=9: numerics.cfl = 9: above the stability limit of integrator 'rk4'" in msg
     assert "line" not in msg.splitlines()[1]  # not attributed to a file line
 
 

@@ -222,7 +222,7 @@ INVALID = {
                  | st.floats(max_value=0.0, exclude_max=True, allow_nan=False), "initial.0.porosity"),
     "slope": (("bed",), st.floats(min_value=90.0, allow_nan=False).map(
         lambda a: dict(type="inclined_plane", angle_deg=a)), "bed.inclined_plane.angle_deg"),
-    "cfl": (("numerics", "cfl"), st.floats(min_value=0.65, exclude_min=True, allow_nan=False)
+    "cfl": (("numerics", "cfl"), st.floats(min_value=1.4, exclude_min=True, allow_nan=False)
             | st.floats(max_value=0.0, allow_nan=False), "numerics.cfl"),
     "nan": (("numerics", "particle_spacing"), st.just(float("nan")), "numerics.particle_spacing"),
 }
@@ -238,7 +238,7 @@ def test_base_case_is_valid():
 def test_invalid_values_are_rejected_naming_the_field(name):
     """Random invalid values of a field (spacing <= 0 or -inf, friction >= 90
     or < 0 deg, porosity outside [0, 1], a plane of >= 90 deg, CFL outside
-    (0, 0.65] (the default ssprk2's stability limit), NaN) always raise a pydantic ValidationError whose message names
+    (0, 1.4] (the default rk4's stability limit), NaN) always raise a pydantic ValidationError whose message names
     the field by its dotted path (and only that field is in error)."""
     path, values, dotted = INVALID[name]
 

@@ -108,9 +108,10 @@ def test_stop_at_rest_same_deposit_as_running_to_the_end():
     """A dry column with Coulomb 30 deg stops within 1 s; with
     time.stop the run ends there ('stopped_at_rest') instead of running to
     10 s, and its deposit is the one the full run ends with: positions and
-    heights to 1e-12 (measured identical: a stopped particle's velocity is
-    exactly zero and its position is not touched). The full run takes nine
-    times the steps (measured 1,212 against 134, stopped at 0.96 s)."""
+    positions identical (a stopped particle's velocity is exactly zero and
+    its position is not touched), heights to 1e-9 (measured 8e-11: the full
+    run's Newton solves go on refining l). The full run takes nine times the
+    steps."""
     full = run_dict(_column(end=10.0))
     stop = run_dict(_column(end=10.0, time=dict(end=10.0, snapshot_interval=2.5,
                                                  stop=dict(kinetic_energy_fraction=1e-4, max_speed=1e-9))))
@@ -118,5 +119,6 @@ def test_stop_at_rest_same_deposit_as_running_to_the_end():
     assert stop.last.time < 3.0 and stop.stats.steps * 3 < full.stats.steps
     a, b = stop.last.phases["solid"], full.last.phases["solid"]
     assert np.all(a["velocity"] == 0.0)
-    for k in ("position", "height"):
-        assert np.abs(a[k] - b[k]).max() <= 1e-12, k
+    assert np.array_equal(a["position"], b["position"])
+    # the heights: each step's Newton solve (tolerance 1e-8 on l) starts from the last l
+    assert np.abs(a["height"] - b["height"]).max() <= 1e-9

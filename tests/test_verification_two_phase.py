@@ -144,7 +144,7 @@ def _v4_case(dt_factor):
         drag=dict(law="anderson", terminal_velocity=1e-3, exponent=1.0),
         initial=[dict(region=dict(shape="interval", x_min=-5.0, x_max=5.0), h_s=hs, h_w=hw,
                       solid_velocity=[vs], fluid_velocity=[vw])],
-        numerics=dict(particle_spacing=0.1, dt_max=dt, integrator="rk4", cfl=1.5),  # dt_max binds
+        numerics=dict(particle_spacing=0.1, dt_max=dt, integrator="rk4", cfl=1.4),  # dt_max binds
         time=dict(end=end, snapshot_interval=dt),
     )
     return case, lam, vw - vs, dt

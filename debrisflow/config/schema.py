@@ -439,6 +439,10 @@ DEFAULT_KERNEL = {1: "cubic_spline", 2: "wendland_c2"}
 CFL_LIMIT = {"euler": 0.1, "ssprk2": 0.65, "ssprk3": 1.1, "rk4": 1.4}
 #: numerics.cfl when the case does not give it (benchmarks/results/work_precision.md)
 DEFAULT_CFL = {"euler": 0.05, "ssprk2": 0.4, "ssprk3": 0.8, "rk4": 1.0}
+#: numerics.integrator when the case does not give it: RK4 at CFL 1.0 reaches the
+#: V1, V3 and V5 targets with half the particles of SSP-RK2 at 0.4, at 2 to 4 times
+#: less wall time (benchmarks/results/work_precision.md; README "Defaults and why")
+DEFAULT_INTEGRATOR = "rk4"
 
 
 class Splitting(Strict):
@@ -492,7 +496,9 @@ class Numerics(Strict):
     )
     grad_h: bool = Field(True, description="Apply the grad-h (variable smoothing length) correction. Default true.")
     integrator: Literal["euler", "ssprk2", "ssprk3", "rk4"] = Field(
-        "ssprk2", description="Explicit scheme for the hyperbolic part: euler | ssprk2 | ssprk3 | rk4 (the paper's). Default ssprk2."
+        DEFAULT_INTEGRATOR,
+        description="Explicit scheme for the hyperbolic part: euler | ssprk2 | ssprk3 | rk4 (the paper's). "
+        "Default rk4.",
     )
     cfl: Optional[float] = Field(
         None,
@@ -546,7 +552,7 @@ class Numerics(Strict):
     @field_validator("cfl")
     @classmethod
     def _cfl_within_limit(cls, v, info: ValidationInfo):
-        integ = info.data.get("integrator", "ssprk2")
+        integ = info.data.get("integrator", DEFAULT_INTEGRATOR)
         if v is None:
             return DEFAULT_CFL[integ]
         if v > CFL_LIMIT[integ]:

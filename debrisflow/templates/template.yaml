@@ -66,8 +66,8 @@ numerics:
   particle_spacing: 0.1        # initial particle spacing dx (m): 100 particles per phase here
   kernel: wendland_c2          # cubic_spline | wendland_c2
   smoothing_ratio: 1.2         # eta = l / dx (-)
-  integrator: ssprk2           # euler | ssprk2 | ssprk3 | rk4
-  cfl: 0.4                     # CFL number (-)
+  integrator: rk4              # euler | ssprk2 | ssprk3 | rk4
+  cfl: 1.0                     # CFL number (-), at most 1.4 with rk4
   dt_max: 0.1                  # largest time step (s)
   viscosity:                   # shock capturing: monaghan | none
     type: monaghan
