@@ -48,8 +48,8 @@ def _v5_errors(snap):
 def test_v5_riemann_errors(v5_run):
     """V5 at t = 2 s with 1,000 particles per phase (dx = 0.02 m over 20 m):
     relative L1 error of the flow depth <= 2e-3, of h_s and h_w <= 5e-3
-    (measured 7.9e-4 / 6.2e-4 at the solid / fluid particles, h_s 1.2e-3, h_w
-    1.9e-3)."""
+    (measured 7.9e-4 / 6.2e-4 at the solid / fluid particles, h_s 1.4e-3, h_w
+    2.0e-3)."""
     snap = v5_run.last
     assert snap.time == pytest.approx(2.0)
     assert all(f["volume"].size <= 1000 for f in snap.phases.values())
@@ -61,8 +61,8 @@ def test_v5_riemann_errors(v5_run):
 def test_v5_meets_its_targets_with_half_the_particles():
     """With the drag's slip formed consistently (numerics/local_step.py) 500
     particles per phase (dx = 0.04 m) already meet V5's targets: measured
-    flow depth 1.5e-3 / 1.0e-3 at the solid / fluid particles, h_s 2.1e-3,
-    h_w 3.2e-3 (710 steps; 1,000 particles per phase were needed before)."""
+    flow depth 1.6e-3 / 1.1e-3 at the solid / fluid particles, h_s 2.4e-3,
+    h_w 3.7e-3 (292 steps; 1,000 particles per phase were needed before)."""
     run = run_dict(riemann_41_case(dx=0.04))
     errs = _v5_errors(run.last)
     assert all(f["volume"].size == 500 for f in run.last.phases.values())
