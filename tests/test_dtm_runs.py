@@ -164,8 +164,10 @@ def test_v8_energy_line_on_ramp(v8_runs):
     particle spacing 1 m (100 particles), run until at rest (time.stop
     defaults). The centre of mass travels horizontally H / mu, H the drop of
     the volume-weighted bed elevation under it, mu = tan 20 deg: measured
-    travel 86.89 m against H / mu = 87.23 m, ratio 0.9961 (at rest at
-    t = 14 s), asserted within 5%."""
+    travel 88.01 m against H / mu = 87.23 m, ratio 1.0089 (at rest at
+    t = 14 s, 31 steps; with numerics.dt_max 0.1 instead of the default 0.5,
+    140 steps and 0.9961: the stopping distance's error is of order v dt),
+    asserted within 5%."""
     run = v8_runs[False]
     assert run.stats.status == "stopped_at_rest"
     assert run.stats.removed == {"solid": 0}
@@ -179,9 +181,9 @@ def test_v8_energy_line_on_ramp(v8_runs):
 def test_v8_curvature_shortens_travel(v8_runs):
     """The same block with ``curvature: true``: the centripetal load
     cos(theta) U^T Hess(Z) U of the concave transition raises g_n and so the
-    friction, and the centre of mass stops shorter. Measured travel 79.07 m
-    against 86.89 m without the term (ratio 0.910; H / mu 87.17 m, so
-    travel / (H / mu) = 0.907); a point-mass estimate of the extra loss
+    friction, and the centre of mass stops shorter. Measured travel 80.02 m
+    against 88.01 m without the term (ratio 0.909; H / mu 87.18 m, so
+    travel / (H / mu) = 0.918); a point-mass estimate of the extra loss
     mu v^2 dtheta (v^2 ~ 190 m^2/s^2 at the bend, dtheta = 30 deg) gives
     ~10 m. Asserted: shorter by 5% to 20% of the travel without curvature."""
     flat_travel, _ = _travel(v8_runs[False])
@@ -273,8 +275,8 @@ def test_mass_reaching_nodata_is_removed(tmp_path):
 def test_rasters_round_trip_through_run_case(tmp_path):
     """``api.run_case`` on a YAML case: the V8 block (100 particles, spacing
     1 m, curvature off) on the ramp DTM (x -80..70 m, y -30..30 m, 1 m cells,
-    wide enough that no particle's kernel reaches past the edge: the
-    accumulator's off-grid volume is 0), run to rest.
+    wide enough that hardly any particle's kernel reaches past the edge: the
+    accumulator's off-grid volume at most 1e-9 of the volume), run to rest.
 
     * every GeoTIFF of rasters/ has the DTM's CRS and transform (equal);
     * deposit_thickness.tif summed times the cell area equals the volume of
@@ -298,7 +300,8 @@ def test_rasters_round_trip_through_run_case(tmp_path):
     res = run_case(loaded, output=tmp_path / "out", progress=False)
     assert res.status == "stopped_at_rest", res.message
     out = tmp_path / "out"
-    assert res.stats.outputs["rasters"].summary()["off_grid_volume_max_m3"] == 0.0
+    # a kernel tail may graze the edge at some step (measured 1.3e-10 m^3 of 115 m^3)
+    assert res.stats.outputs["rasters"].summary()["off_grid_volume_max_m3"] <= 1e-9 * 115.0
 
     with rasterio.open(tmp_path / "ramp.tif") as src:
         crs, transform = src.crs, src.transform

@@ -7,10 +7,10 @@
 #
 # Terrain: debrisflow.terrain_library.plane_to_flat (generated, 0.5 m cells),
 # 100 m of slope (Z = 50 m at the top) and 100 m of flat. The block, 10 m x
-# 10 m x 1 m (bed-normal), starts 10-20 m below the top. Measured with a
-# smooth ramp in tests/test_dtm_runs.py: 0.996 H / mu (required within 5 %);
-# with `curvature: true` the concave transition loads the bed and the travel
-# is about 9 % shorter.
+# 10 m x 1 m (bed-normal), starts 10-20 m below the top. Measured: 1.010 H / mu
+# (at rest at 16.5 s; required within 5 %; with a smooth ramp in
+# tests/test_dtm_runs.py 1.009); with `curvature: true` the concave transition
+# loads the bed and the travel is about 9 % shorter.
 
 title: "V8: energy line on a plane running onto a flat bed"
 description: >-

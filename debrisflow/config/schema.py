@@ -508,7 +508,14 @@ class Numerics(Strict):
         "stability limit (euler 0.1, ssprk2 0.65, ssprk3 1.1, rk4 1.4). Default by integrator: euler 0.05, "
         "ssprk2 0.4, ssprk3 0.8, rk4 1.0.",
     )
-    dt_max: float = Field(0.1, gt=0.0, description="Largest time step (s). Default 0.1.")
+    dt_max: float = Field(
+        0.5,
+        gt=0.0,
+        description="Largest time step (s). The CFL condition sets the step while the flow moves; this caps "
+        "it where the flow is slow (a deposit coming to rest, a draining film), where the stopping distance "
+        "has an error of order v dt (V8 energy line: travel 0.996 H/mu at 0.1 s, 1.009 at 0.5). Default 0.5 "
+        "(at 0.1 the Sham-Tseng-like case took 1,234 steps instead of 596, for a front within 0.3 m).",
+    )
     dt_min: float = Field(
         1.0e-9, gt=0.0, description="A step below this is a collapse: the run stops with a message (s). Default 1e-9."
     )

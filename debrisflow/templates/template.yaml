@@ -68,7 +68,7 @@ numerics:
   smoothing_ratio: 1.2         # eta = l / dx (-)
   integrator: rk4              # euler | ssprk2 | ssprk3 | rk4
   cfl: 1.0                     # CFL number (-), at most 1.4 with rk4
-  dt_max: 0.1                  # largest time step (s)
+  dt_max: 0.5                  # largest time step (s)
   viscosity:                   # shock capturing: monaghan | none
     type: monaghan
     alpha: 0.5                 # (-)
