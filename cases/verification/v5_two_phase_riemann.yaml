@@ -56,8 +56,8 @@ walls:                         # reflecting walls at x (m)
 numerics:
   particle_spacing: 0.02       # dx (m): 1,000 particles per phase over 20 m
   # Everything else (kernel, smoothing ratio, integrator, CFL number, shock
-  # capturing) takes the defaults of docs/case_reference.md; the paper used RK4:
-  # --set numerics.integrator=rk4.
+  # capturing) takes the defaults of docs/case_reference.md (RK4 at CFL 1.0,
+  # the paper's integrator).
 
 time:
   end: 2.0                     # (s): the waves reach the walls at 2.69 s
