@@ -66,9 +66,9 @@ numerics:
   particle_spacing: 0.1        # (m): about 800 particles per phase
 
 time:
-  end: 40.0                    # (s), a safety net: the run stops at rest
-  snapshot_interval: 2.0
-  stop: {}
+  end: 40.0                    # (s): the grains are at rest by ~16 s, but pore
+  snapshot_interval: 2.0       # water keeps draining out of the deposit at
+  stop: {}                     # 0.06-0.1 m/s, so the run ends here
 
 output:
   directory: runs/usgs_flume
