@@ -294,8 +294,8 @@ def test_basal_friction_flat(phi):
 SLOPES = [0.0, 10.0, 22.0, 30.0, 45.0, 60.0]
 
 
-@pytest.mark.parametrize("friction", ["none", "below", "above"])
-@pytest.mark.parametrize("theta", SLOPES)
+@pytest.mark.parametrize("theta, friction", [(t, f) for t in SLOPES for f in ("none", "below", "above")
+                                              if not (t == 0.0 and f == "below")])  # no angle below a flat bed
 def test_slopes(theta, friction):
     """A dry column (h = 1 m, 200 particles) on planes of 0 to 60 deg, 1 s
     (230 to 660 steps): frictionless, Coulomb at half the slope ('below') and
@@ -307,8 +307,6 @@ def test_slopes(theta, friction):
     monotonically after its peak (at 0.2-0.85 s; 0.8-0.9 of the peak is left
     at 1 s on the gentler planes, and every particle stops exactly by 2 s at
     45-60 deg and by 3 s at 22-30 deg)."""
-    if friction == "below" and theta == 0.0:
-        pytest.skip("no friction angle below a flat bed")
     phi = {"none": None, "below": theta / 2, "above": theta + 10.0}[friction]
     case = dam_case(1.0, 0.0, slope=theta, phi=phi)
     run = run_dict(case)
