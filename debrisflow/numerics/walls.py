@@ -140,13 +140,30 @@ def _corner_image(sa, sb, x, y, reach):
 def _ghosts_2d(pos, n, segs, corners, reach):
     """Mirror ghosts across each segment, and at each corner (two consecutive
     segments of a polyline) the double mirror, so that a particle in a corner
-    sees its full neighbourhood (exact for right angles)."""
+    sees its full neighbourhood (exact for right angles).
+
+    A segment whose bounding box, widened by ``reach``, misses the particles'
+    bounding box has no particle near it and is not scanned (nor are its
+    corners): walls the flow has not reached cost O(segments), not
+    O(particles x segments), per evaluation."""
+    live = np.zeros(segs.shape[0], dtype=np.bool_)
+    if n:
+        px0, px1 = pos[:n, 0].min(), pos[:n, 0].max()
+        py0, py1 = pos[:n, 1].min(), pos[:n, 1].max()
+        for s in range(segs.shape[0]):
+            sx0, sx1 = min(segs[s, 0], segs[s, 2]) - reach, max(segs[s, 0], segs[s, 2]) + reach
+            sy0, sy1 = min(segs[s, 1], segs[s, 3]) - reach, max(segs[s, 1], segs[s, 3]) + reach
+            live[s] = sx0 <= px1 and px0 <= sx1 and sy0 <= py1 and py0 <= sy1
     cnt = 0
     for s in range(segs.shape[0]):
+        if not live[s]:
+            continue
         for i in range(n):
             if _near(segs[s], pos[i, 0], pos[i, 1], reach)[0]:
                 cnt += 1
     for c in range(corners.shape[0]):
+        if not (live[corners[c, 0]] and live[corners[c, 1]]):
+            continue
         for i in range(n):
             if _corner_image(segs[corners[c, 0]], segs[corners[c, 1]], pos[i, 0], pos[i, 1], reach)[0]:
                 cnt += 1
@@ -155,6 +172,8 @@ def _ghosts_2d(pos, n, segs, corners, reach):
     parent = np.empty(cnt, dtype=np.int64)
     k = 0
     for s in range(segs.shape[0]):
+        if not live[s]:
+            continue
         for i in range(n):
             near, dn, nx, ny = _near(segs[s], pos[i, 0], pos[i, 1], reach)
             if near:
@@ -167,6 +186,8 @@ def _ghosts_2d(pos, n, segs, corners, reach):
                 parent[k] = i
                 k += 1
     for c in range(corners.shape[0]):
+        if not (live[corners[c, 0]] and live[corners[c, 1]]):
+            continue
         sa = segs[corners[c, 0]]
         sb = segs[corners[c, 1]]
         for i in range(n):
