@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from debrisflow.config.schema import Case
+from debrisflow.config.schema import DEFAULT_CFL, DEFAULT_INTEGRATOR, Case
 from debrisflow.verification.runner import run_dict
 
 G = 9.81
@@ -228,10 +228,27 @@ INVALID = {
 }
 
 
+def _get(tree, path):
+    for p in path:
+        tree = tree[p]
+    return tree
+
+
 def test_base_case_is_valid():
-    """The cases the schema properties spoil are valid as given (else they would pass vacuously)."""
-    Case.model_validate(_base_case())
-    Case.model_validate(_set(_base_case(), ("bed",), dict(type="inclined_plane", angle_deg=89.9)))
+    """The cases the schema properties spoil are valid as given (else they
+    would pass vacuously), and each field they spoil is read as given."""
+    base = _base_case()
+    read = Case.model_validate(base).model_dump()
+    for name, (path, _values, _dotted) in INVALID.items():
+        if path == ("bed",):
+            continue
+        try:
+            given = _get(base, path)
+        except KeyError:  # not in the base case: the schema's default (numerics.cfl 1.0 with rk4)
+            given = DEFAULT_CFL[DEFAULT_INTEGRATOR]
+        assert _get(read, path) == given, name
+    steep = Case.model_validate(_set(_base_case(), ("bed",), dict(type="inclined_plane", angle_deg=89.9)))
+    assert steep.bed.angle_deg == 89.9
 
 
 @pytest.mark.parametrize("name", sorted(INVALID))

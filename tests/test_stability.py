@@ -102,29 +102,42 @@ def _numerics(numerics):
 DEFAULTS = object()  # marker: the schema's default numerics
 
 
+def _phases(h_s, h_w, phi, *, rho_s=RHO_S, rho_w=RHO_W, stress=None):
+    """The phases section: those with a positive height, Coulomb ``phi`` (deg) on the solid."""
+    phases = {}
+    if h_s > 0:
+        phases["solid"] = dict(density=rho_s)
+        if stress is not None:
+            phases["solid"]["basal_normal_stress"] = stress
+        if phi is not None:
+            phases["solid"]["basal"] = dict(law="coulomb", friction_angle_deg=phi)
+    if h_w > 0:
+        phases["fluid"] = dict(density=rho_w)
+    return phases
+
+
+def _bed_and_drag(case, slope, drag):
+    """A plane of ``slope`` deg and Anderson drag V_T = ``drag`` (m/s), where given."""
+    if slope:
+        case["bed"] = dict(type="inclined_plane", angle_deg=slope)
+    if drag is not None:
+        case["drag"] = dict(law="anderson", terminal_velocity=drag, exponent=1.0)
+    return case
+
+
 def dam_case(h_s, h_w, *, L=5.0, dx=0.025, end=1.0, rho_s=RHO_S, rho_w=RHO_W, phi=None, slope=0.0,
              drag=None, stress="effective", numerics=None, snapshots=10, back_wall=False):
     """A 1D column [-L, 0] released at t = 0 (dry bed ahead, free back unless
     ``back_wall``): h_s / h_w (m), Coulomb ``phi`` (deg) on the solid, Anderson
     ``drag`` V_T (m/s), a plane of ``slope`` deg falling towards +x."""
-    phases = {}
-    if h_s > 0:
-        phases["solid"] = dict(density=rho_s, basal_normal_stress=stress)
-        if phi is not None:
-            phases["solid"]["basal"] = dict(law="coulomb", friction_angle_deg=phi)
-    if h_w > 0:
-        phases["fluid"] = dict(density=rho_w)
     case = dict(
         dimension=1,
-        phases=phases,
+        phases=_phases(h_s, h_w, phi, rho_s=rho_s, rho_w=rho_w, stress=stress),
         initial=[dict(region=dict(shape="interval", x_min=-L, x_max=0.0), h_s=h_s, h_w=h_w)],
         numerics=dict(particle_spacing=dx, **_numerics(numerics)),
         time=dict(end=end, snapshot_interval=end / snapshots),
     )
-    if slope:
-        case["bed"] = dict(type="inclined_plane", angle_deg=slope)
-    if drag is not None:
-        case["drag"] = dict(law="anderson", terminal_velocity=drag, exponent=1.0)
+    _bed_and_drag(case, slope, drag)
     if back_wall:
         case["walls"] = [dict(type="point", x=-L)]
     return case
@@ -473,26 +486,15 @@ def test_smallest_smoothing_ratio(kernel):
 
 # --------------------------------------------------------------------- 2D
 def _column_2d(h_s, h_w, *, slope=0.0, phi=None, drag=None, numerics=None):
-    phases = {}
-    if h_s > 0:
-        phases["solid"] = dict(density=RHO_S)
-        if phi is not None:
-            phases["solid"]["basal"] = dict(law="coulomb", friction_angle_deg=phi)
-    if h_w > 0:
-        phases["fluid"] = dict(density=RHO_W)
     case = dict(
         dimension=2,
-        phases=phases,
+        phases=_phases(h_s, h_w, phi),
         initial=[dict(region=dict(shape="rectangle", x_min=-0.5, x_max=0.5, y_min=-0.5, y_max=0.5),
                       h_s=h_s, h_w=h_w)],
         numerics=dict(particle_spacing=0.05, **_numerics(numerics)),
         time=dict(end=0.5, snapshot_interval=0.05),
     )
-    if slope:
-        case["bed"] = dict(type="inclined_plane", angle_deg=slope)
-    if drag is not None:
-        case["drag"] = dict(law="anderson", terminal_velocity=drag, exponent=1.0)
-    return case
+    return _bed_and_drag(case, slope, drag)
 
 
 @pytest.mark.parametrize("integrator, cfl, tol", [("ssprk2", 0.4, 5e-3), ("rk4", 1.4, 1e-4)])
