@@ -189,8 +189,9 @@ class Engine:
         s = self.s
         clk = self.clock
         clk.start()
-        for k in self.names:  # a later stage of a step sees the previous stage's state
-            self._check_finite(k, pos[k], vel[k], "in a stage of the step from")
+        if not step_start:  # a later stage sees the previous stage's state (a step's start was checked at its end)
+            for k in self.names:
+                self._check_finite(k, pos[k], vel[k], "in a stage of the step from")
         ev: Dict[str, PhaseEval] = {}
         margin = CELL_MARGIN
         for attempt in range(4):
@@ -248,7 +249,8 @@ class Engine:
                 if (step_start and self.local) or self.explicit:
                     sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, offs, nbr,
                                         s.kernel, s.dim, a.v_oth)
-                    a.v_sm = self._own_smoothed(a, a.vel) if self.drag else a.vel
+                    if self.drag:
+                        a.v_sm = self._own_smoothed(a, a.vel)
             clk.lap("interpolation")
         # pressures and accelerations
         for k in self.names:
