@@ -4,7 +4,7 @@ ends a step outside the walls, and mirror ghosts are made once per wall."""
 import numpy as np
 import pytest
 
-from debrisflow.numerics.walls import enforce, make_ghosts
+from debrisflow.numerics.walls import enforce, first_leak, make_ghosts
 
 NO_1D = np.empty(0)
 NO_CORNERS = np.empty((0, 2), dtype=np.int64)
@@ -160,3 +160,22 @@ def test_ghosts_corner_images():
     d = np.hypot(*(gp[:, None, :] - pos[None, :, :]).transpose(2, 0, 1))
     assert d.min() > 1e-6  # no ghost on a particle
     assert par.size == 2 + 1  # two below the bottom, one across the oblique wall, no double
+
+
+def test_first_leak_names_the_particle_and_the_segment():
+    """The run-time leak check in 2D: four segments of a 10 m box and a far
+    one; paths inside give (-1, -1); a path out through the third segment
+    (x = 10) is reported with the particle's row and that segment's index
+    (the far segment, out of every path's reach, is left out of the test
+    but not out of the numbering); 1D: a wall point crossed."""
+    segs = np.array([[0.0, 0.0, 10.0, 0.0], [100.0, 0.0, 100.0, 10.0], [10.0, 0.0, 10.0, 10.0],
+                     [10.0, 10.0, 0.0, 10.0], [0.0, 10.0, 0.0, 0.0]])
+    none = np.empty(0)
+    old = np.array([[5.0, 5.0], [9.0, 2.0], [1.0, 1.0]])
+    inside = old + np.array([[1.0, 0.0], [0.5, 0.5], [-0.5, 0.0]])
+    assert first_leak(inside, old, none, segs) == (-1, -1)
+    out = inside.copy()
+    out[1] = [10.5, 2.0]
+    assert first_leak(out, old, none, segs) == (1, 2)
+    assert first_leak(np.array([[1.0, 0.0], [3.5, 0.0]]), np.array([[1.0, 0.0], [2.5, 0.0]]),
+                      np.array([0.0, 3.0]), np.empty((0, 4))) == (1, 1)

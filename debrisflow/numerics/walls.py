@@ -137,6 +137,26 @@ def _corner_image(sa, sb, x, y, reach):
 
 
 @njit(cache=True)
+def _live_segments(segs, pos_a, pos_b, n, reach):
+    """Which segments, their bounding boxes widened by ``reach``, meet the
+    bounding box of the first n points of pos_a and pos_b: no point (nor
+    path from a point of pos_a to one of pos_b) comes within reach of the
+    others."""
+    live = np.zeros(segs.shape[0], dtype=np.bool_)
+    if n == 0:
+        return live
+    px0 = min(pos_a[:n, 0].min(), pos_b[:n, 0].min())
+    px1 = max(pos_a[:n, 0].max(), pos_b[:n, 0].max())
+    py0 = min(pos_a[:n, 1].min(), pos_b[:n, 1].min())
+    py1 = max(pos_a[:n, 1].max(), pos_b[:n, 1].max())
+    for s in range(segs.shape[0]):
+        sx0, sx1 = min(segs[s, 0], segs[s, 2]) - reach, max(segs[s, 0], segs[s, 2]) + reach
+        sy0, sy1 = min(segs[s, 1], segs[s, 3]) - reach, max(segs[s, 1], segs[s, 3]) + reach
+        live[s] = sx0 <= px1 and px0 <= sx1 and sy0 <= py1 and py0 <= sy1
+    return live
+
+
+@njit(cache=True)
 def _ghosts_2d(pos, n, segs, corners, reach):
     """Mirror ghosts across each segment, and at each corner (two consecutive
     segments of a polyline) the double mirror, so that a particle in a corner
@@ -146,14 +166,7 @@ def _ghosts_2d(pos, n, segs, corners, reach):
     bounding box has no particle near it and is not scanned (nor are its
     corners): walls the flow has not reached cost O(segments), not
     O(particles x segments), per evaluation."""
-    live = np.zeros(segs.shape[0], dtype=np.bool_)
-    if n:
-        px0, px1 = pos[:n, 0].min(), pos[:n, 0].max()
-        py0, py1 = pos[:n, 1].min(), pos[:n, 1].max()
-        for s in range(segs.shape[0]):
-            sx0, sx1 = min(segs[s, 0], segs[s, 2]) - reach, max(segs[s, 0], segs[s, 2]) + reach
-            sy0, sy1 = min(segs[s, 1], segs[s, 3]) - reach, max(segs[s, 1], segs[s, 3]) + reach
-            live[s] = sx0 <= px1 and px0 <= sx1 and sy0 <= py1 and py0 <= sy1
+    live = _live_segments(segs, pos, pos, n, reach)
     cnt = 0
     for s in range(segs.shape[0]):
         if not live[s]:
@@ -358,15 +371,28 @@ def _enforce_2d(pos, vel, pos_old, segs):
 def first_leak(pos, pos_old, walls_1d, walls_2d):
     """(particle, wall) of the first particle whose step x_old -> x crosses a
     wall (a point in 1D, a segment in 2D), or (-1, -1): the run-time check,
-    after :func:`enforce`, that no particle left through a wall."""
-    for i in range(pos.shape[0]):
+    after :func:`enforce`, that no particle left through a wall. In 2D only
+    the segments the particles' paths can reach are tested (_live_segments)."""
+    n = pos.shape[0]
+    for i in range(n):
         for w in range(walls_1d.shape[0]):
             if (pos_old[i, 0] - walls_1d[w]) * (pos[i, 0] - walls_1d[w]) < 0.0:
                 return i, w
-        if walls_2d.shape[0]:
-            s, _f = _first_crossing(walls_2d, pos_old[i, 0], pos_old[i, 1], pos[i, 0], pos[i, 1], -1)
-            if s >= 0:
-                return i, s
+    if walls_2d.shape[0] == 0:
+        return -1, -1
+    lmax = 0.0  # a crossing's foot may lie FOOT_TOL * L beyond a segment's end
+    for w in range(walls_2d.shape[0]):
+        lmax = max(lmax, math.hypot(walls_2d[w, 2] - walls_2d[w, 0], walls_2d[w, 3] - walls_2d[w, 1]))
+    idx = np.nonzero(_live_segments(walls_2d, pos, pos_old, n, 2.0 * FOOT_TOL * lmax))[0]
+    if idx.size == 0:
+        return -1, -1
+    near = np.empty((idx.size, 4))
+    for t in range(idx.size):
+        near[t, :] = walls_2d[idx[t], :]
+    for i in range(n):
+        s, _f = _first_crossing(near, pos_old[i, 0], pos_old[i, 1], pos[i, 0], pos[i, 1], -1)
+        if s >= 0:
+            return i, idx[s]
     return -1, -1
 
 
