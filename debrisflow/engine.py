@@ -35,6 +35,7 @@ from .numerics import sph
 from .numerics.integrators import REAL_AXIS_LIMIT, tableau
 from .numerics.kernels import SUPPORT
 from .numerics.local_step import explicit_sources, local_update
+from .numerics import sleep
 from .numerics.neighbours import build_grid, grid_frame, neighbour_list, splice_rows
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms
@@ -158,6 +159,21 @@ class Engine:
         self.vertical = setup.vertical  # Saint-Venant on the map (well balanced); metric factors off
         self._no_metric = np.zeros((1, 3))
         self._flat_geo: Dict[str, Geometry] = {}
+        # sleeping (numerics/sleep.py): only where the local step can stop particles exactly
+        self.sleep_after = setup.sleep_after if self.local else 0
+        self._reset_sleep()
+        self.slept = 0  # particle-steps skipped asleep
+        self.load: Dict[str, np.ndarray] = {}  # friction's load per particle at the last local step (local_step.py)
+        self.woken = 0  # particles woken
+        self.particle_steps = 0
+
+    def _reset_sleep(self) -> None:
+        """Everybody awake, no step at rest counted (after particles were added or removed)."""
+        self.rest = {k: np.zeros(v.size, dtype=np.int64) for k, v in self.V.items()}
+        self.asleep = {k: np.zeros(v.size, dtype=bool) for k, v in self.V.items()}
+        self._awake: Dict[str, np.ndarray] = {}  # phase -> indices of its awake particles, while some sleep
+        # phase -> (h, om, h_oth, grad h_oth, acc, l) of the last step-start evaluation
+        self._cache: Dict[str, tuple] = {}
 
     def geometry(self, k: str, pos: np.ndarray, vel: np.ndarray) -> Geometry:
         """The bed under the particles of phase k at (pos, vel)."""
@@ -213,14 +229,26 @@ class Engine:
                 P, gn, par = allpos[k]
                 n = pos[k].shape[0]
                 V = self._ext(self.V[k], par)
-                offs, nbr = self._neighbours(("own", k), P, rads[k], n, P, grids[k])
+                aw = self._awake.get(k)
+                if aw is None:
+                    offs, nbr = self._neighbours(("own", k), P, rads[k], n, P, grids[k])
+                else:
+                    offs, nbr = self._rows_list(("own", k), P, rads[k], aw, n, P, grids[k])
                 clk.lap("neighbours")
                 l = self.l[k]
-                h = np.empty(n)
-                om = np.empty(n)
                 flags = np.zeros(n, dtype=np.int64)
-                nbad = sph.summation_heights(P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, n, offs, nbr, s.kernel,
-                                             s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om, flags)
+                if aw is None:
+                    h = np.empty(n)
+                    om = np.empty(n)
+                    nbad = sph.summation_heights(P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, n, offs, nbr,
+                                                 s.kernel, s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om,
+                                                 flags)
+                else:  # the sleepers keep their last heights
+                    h = self._cache[k][0].copy()
+                    om = self._cache[k][1].copy()
+                    nbad = sph.summation_heights_rows(aw, P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, offs, nbr,
+                                                      s.kernel, s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h,
+                                                      om, flags)
                 clk.lap("heights")
                 if nbad and not self.has_walls and nbad <= EXTEND_FRACTION * n:
                     offs, nbr, nbad, grids[k] = self._extend_rows(k, P, V, rads[k], n, grids[k], offs, nbr, h, om,
@@ -241,11 +269,19 @@ class Engine:
             for k, o in (("solid", "fluid"), ("fluid", "solid")):
                 a, b = ev[k], ev[o]
                 clk.lap("interpolation")
-                offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o])
+                aw = self._awake.get(k)
+                if aw is None:
+                    offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o])
+                else:
+                    offs, nbr = self._rows_list(("cross", k), a.pos, rads[k], aw, a.n, b.pos, grids[o])
                 clk.lap("neighbours")
                 a.cross = (offs, nbr)
                 sph.cross_interpolate(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, offs, nbr, s.kernel, s.dim,
                                       s.consistent_cross, a.h_oth, grad[k])
+                if aw is not None:  # the sleepers' rows are empty: their last values
+                    sl = self.asleep[k]
+                    a.h_oth[sl] = self._cache[k][2][sl]
+                    grad[k][sl] = self._cache[k][3][sl]
                 if (step_start and self.local) or self.explicit:
                     sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, offs, nbr,
                                         s.kernel, s.dim, a.v_oth)
@@ -286,8 +322,23 @@ class Engine:
                                  self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.drag_law, s.drag_p[0],
                                  s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law,
                                  s.n_manning, e.acc, e.rate)
+        for k in self._awake:  # a sleeper's explicit acceleration: its last one (the local step stops it)
+            sl = self.asleep[k]
+            ev[k].acc[sl] = self._cache[k][4][sl]
+        if step_start and self.sleep_after:
+            self._cache = {k: (ev[k].h, ev[k].om, ev[k].h_oth, grad[k], ev[k].acc, ev[k].l) for k in self.names}
         clk.lap("forces")
         return ev
+
+    def _rows_list(self, key, qpos, qrad, rows, n, spos, grid):
+        """The neighbour lists of the particles ``rows`` only (the awake ones),
+        as a list over all n rows in which the others' rows are empty."""
+        sub, nbr = self._neighbours(key, qpos[rows], qrad[rows], rows.size, spos, grid)
+        cnt = np.zeros(n, dtype=np.int64)
+        cnt[rows] = np.diff(sub)
+        offs = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(cnt, out=offs[1:])
+        return offs, nbr
 
     def _extend_rows(self, k, P, V, rad, n, grid, offs, nbr, h, om, flags):
         """The few particles whose l outgrew their neighbour list (an edge at
@@ -386,10 +437,13 @@ class Engine:
             vel_star = vel_new
             vel_new = self._local_step(ev1, vel_star, dt)
             clk.lap("local_step")
+            at_rest = {}
             for k in self.names:
+                vel_new[k][self.asleep[k]] = 0.0
                 pos_new[k] += 0.5 * dt * (vel_new[k] - vel_star[k])
                 rest = np.all(self.vel[k] == 0.0, axis=1) & np.all(vel_new[k] == 0.0, axis=1)
                 pos_new[k][rest] = self.pos[k][rest]
+                at_rest[k] = rest
         if self.has_walls:
             for k in self.names:
                 self.wall_hits += enforce(pos_new[k], vel_new[k], self.pos[k], self.s.walls_1d, self.s.walls_2d)
@@ -405,7 +459,35 @@ class Engine:
         self.pos, self.vel = pos_new, vel_new
         self.t += dt
         self.step += 1
+        n_all = sum(v.size for v in self.V.values())
+        self.particle_steps += n_all
+        if self.sleep_after:
+            self.slept += sum(int(a.sum()) for a in self.asleep.values())
+            self._sleep_update(at_rest, dt)
         clk.lap("integration")
+
+    SLEEP_LOAD = 0.9  # a particle at rest counts towards sleeping only if friction holds it with this load at most
+    SLEEP_REACH = 4.0  # wake/sleep distances add this times dt |v| of the moving particle (twice 2 steps' travel)
+
+    def _sleep_update(self, at_rest, dt) -> None:
+        """Count the steps at rest, then put to sleep and wake (numerics/sleep.py)."""
+        for k in self.names:  # held firmly at rest: the step counts towards sleeping
+            self.rest[k] = np.where(at_rest[k] & (self.load[k] <= self.SLEEP_LOAD), self.rest[k] + 1, 0)
+        if not any(a.any() for a in self.asleep.values()) and not any(
+                (r >= self.sleep_after).any() for r in self.rest.values()):
+            return
+        rad = [SUPPORT * np.minimum(self.l[k] * CELL_MARGIN, self.l_cap[k]) for k in self.names]
+        travel = [self.SLEEP_REACH * dt * np.sqrt((self.vel[k] ** 2).sum(axis=1)) for k in self.names]
+        slept, woken = sleep.update([~at_rest[k] for k in self.names], [self.rest[k] for k in self.names],
+                                    [self.asleep[k] for k in self.names], [self.pos[k] for k in self.names], rad,
+                                    travel, self.sleep_after)
+        self.woken += woken
+        if slept:  # self.l holds the last stage's l: a sleeper keeps the one at its position, at the step's start
+            for k in self.names:
+                sl = self.asleep[k]
+                self.l[k][sl] = self._cache[k][5][sl]
+        if slept or woken:
+            self._awake = {k: np.nonzero(~a)[0] for k, a in self.asleep.items() if a.any()}
 
     def _local_step(self, ev1, vel_star, dt):
         s = self.s
@@ -424,10 +506,11 @@ class Engine:
                 if self.drag:
                     sm_n, sm_s = e.v_sm, self._own_smoothed(e, self._with_ghosts(e, vel_star[k]))
             res = np.empty_like(vel_star[k])
+            self.load[k] = np.empty(e.n)
             local_update(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, vel_star[k], sm_n, sm_s, v_oth_n, v_oth_s,
                          dt, self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.g, s.drag_law, s.drag_p[0],
                          s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law, s.n_manning,
-                         self.metric and not self.vertical, e.geo.slope, e.geo.cos, res)
+                         self.metric and not self.vertical, e.geo.slope, e.geo.cos, res, self.load[k])
             out[k] = res
         return out
 
@@ -483,6 +566,8 @@ class Engine:
             self._g_t[k] = np.ascontiguousarray(self._g_t[k][parent])
             self._g_n[k] = np.ascontiguousarray(self._g_n[k][parent])
             done[k] = int(mask.sum())
+        if done:
+            self._reset_sleep()
         return done
 
     # ------------------------------------------------------------ diagnostics
@@ -645,6 +730,7 @@ class Engine:
             for name in ("pos", "vel", "V", "l", "l0", "l_cap", "_g_t", "_g_n"):
                 d = getattr(self, name)
                 d[k] = np.ascontiguousarray(d[k][inside])
+            self._reset_sleep()
         if any(self.V[k].size == 0 for k in self.names):
             gone = [k for k in self.names if self.V[k].size == 0]
             raise RunFailed(f"every {', '.join(gone)} particle left the DTM (or reached NODATA) by t = {self.t:.6g} s")
@@ -664,12 +750,14 @@ class Engine:
                 sp = self.speed(k, e.geo)
                 ph[k] = {"front": front, "rear": rear, "max_speed": float(sp.max(initial=0.0)),
                          "volume": float(self.V[k].sum()),
-                         "kinetic_energy": 0.5 * self.rho[k] * float((self.V[k] * sp * sp).sum())}
+                         "kinetic_energy": 0.5 * self.rho[k] * float((self.V[k] * sp * sp).sum()),
+                         "asleep": float(self.asleep[k].sum())}
                 continue
             rear, front = diag.fronts(mp, e.h, self.V[k], s.runout_direction[: s.dim], s.front_threshold)
             ph[k] = {"front": front, "rear": rear, "max_speed": diag.max_speed(self.vel[k]),
                      "volume": float(self.V[k].sum()),
-                     "kinetic_energy": diag.kinetic_energy(self.vel[k], self.V[k], self.rho[k])}
+                     "kinetic_energy": diag.kinetic_energy(self.vel[k], self.V[k], self.rho[k]),
+                     "asleep": float(self.asleep[k].sum())}
         return MonitorRow(self.t, dt, self.step, self.kinetic_energy(), ph)
 
 
@@ -814,6 +902,7 @@ def _run(setup: Setup, observers) -> RunStats:
     stats.steps = eng.step
     stats.wall_time = _time.perf_counter() - t0
     stats.removed = {k: eng.removed.get(k, 0) for k in eng.names}
+    stats.particle_steps, stats.asleep_particle_steps, stats.woken = eng.particle_steps, eng.slept, eng.woken
     stats.removed_volume = {k: eng.removed_volume.get(k, 0.0) for k in eng.names}
     if any(stats.removed.values()):
         stats.message = (stats.message + "; " if stats.message else "") + "left the DTM or reached NODATA: " + ", ".join(
@@ -821,6 +910,9 @@ def _run(setup: Setup, observers) -> RunStats:
     if stats.splits:
         stats.message = (stats.message + "; " if stats.message else "") + "split " + ", ".join(
             f"{m} {k} particles" for k, m in stats.splits.items())
+    if eng.slept:
+        stats.message = (stats.message + "; " if stats.message else "") + (
+            f"{eng.slept / max(eng.particle_steps, 1):.0%} of the particle-steps skipped asleep (deposit at rest)")
     if eng.wall_hits:
         stats.message = (stats.message + "; " if stats.message else "") + f"{eng.wall_hits} wall crossings corrected"
     if note:

@@ -41,7 +41,8 @@ class MonitorRow:
 
     ``phases[name]`` holds floats: 'front' (m, the leading height contour along the
     runout direction), 'rear' (m, the trailing one), 'max_speed' (m/s),
-    'volume' (m^3 or m^2), 'kinetic_energy' (J, or J/m in 1D)."""
+    'volume' (m^3 or m^2), 'kinetic_energy' (J, or J/m in 1D), 'asleep' (particles
+    asleep, numerics.sleeping)."""
 
     time: float
     dt: float
@@ -67,6 +68,9 @@ class RunStats:
     eroded_volume: Dict[str, float] = field(default_factory=dict)  # bed entrained into each phase (m^3)
     splits: Dict[str, int] = field(default_factory=dict)  # particles split into 7 (2D stretched fronts)
     stage_times: Dict[str, float] = field(default_factory=dict)  # wall time per stage of the loop (s)
+    particle_steps: int = 0  # particles times steps, all phases
+    asleep_particle_steps: int = 0  # of which skipped asleep (numerics.sleeping)
+    woken: int = 0  # sleepers woken by motion near them
     outputs: Dict[str, object] = field(default_factory=dict, repr=False)  # e.g. "rasters": the accumulator (not serialised)
 
     def as_dict(self) -> dict:
@@ -84,6 +88,9 @@ class RunStats:
             "eroded_volume": dict(self.eroded_volume),
             "splits": dict(self.splits),
             "stage_times": dict(self.stage_times),
+            "particle_steps": self.particle_steps,
+            "asleep_particle_steps": self.asleep_particle_steps,
+            "woken": self.woken,
         }
 
 

@@ -93,6 +93,7 @@ class Setup:
     split_area: float  # m^2: split particles with V/h above this
     split_min_h: float
     split_max_factor: float
+    sleep_after: int  # steps at rest before a particle may sleep; 0: never (numerics.sleeping)
     phases: Dict[str, PhaseSetup] = field(default_factory=dict)
     # DTM bed (terrain_setup.py): the window of the DTM in memory, else None
     terrain: Optional[object] = None
@@ -348,7 +349,8 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         threads=num.threads,
         split_enabled=num.splitting.enabled and d == 2,
         split_area=num.splitting.area_ratio * dx * dx, split_min_h=num.splitting.min_height,
-        split_max_factor=num.splitting.max_particles_factor, phases=phases,
+        split_max_factor=num.splitting.max_particles_factor,
+        sleep_after=num.sleeping.after_steps if num.sleeping.enabled else 0, phases=phases,
         terrain=window, curvature=getattr(case.bed, "curvature", True),
         vertical=window is not None and case.bed.pressure == "vertical",
         explicit_sources=num.source_terms == "explicit",

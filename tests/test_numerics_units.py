@@ -27,9 +27,9 @@ KERNELS = [("cubic_spline", CUBIC_SPLINE), ("wendland_c2", WENDLAND_C2)]
 def _solve(m_s, m_w, k, Fc, c_s, c_w, dt, vsn_x, vsn_y, vss_x, vss_y, vwn_x, vwn_y, vws_x, vws_y, sx, sy):
     """local_solve at a location where the two phases' interpolated velocities
     are the particles' own (so the slip is v_w - v_s at n and after the
-    explicit part)."""
+    explicit part); the velocities only (not the friction's load)."""
     return local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, vss_x, vss_y, vws_x, vws_y, vwn_x - vsn_x, vwn_y - vsn_y,
-                       vws_x - vss_x, vws_y - vss_y, sx, sy)
+                       vws_x - vss_x, vws_y - vss_y, sx, sy)[:4]
 
 
 # ---------------------------------------------------------------- kernels

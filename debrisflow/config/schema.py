@@ -470,6 +470,22 @@ class Splitting(Strict):
     )
 
 
+class Sleeping(Strict):
+    """Deposited particles whose neighbourhood is at rest are skipped (asleep)."""
+
+    enabled: bool = Field(
+        True,
+        description="Put to sleep the particles that have been exactly at rest (a Coulomb deposit) for "
+        "`after_steps` steps, held by friction with a 10 % reserve, with no particle in motion within two "
+        "neighbour rings: their neighbour searches, heights and forces are skipped, their last heights kept "
+        "for their neighbours' sums. A particle moving within reach wakes them. The same answer as without "
+        "to 1e-3 of the particle spacing (tests/test_sleeping.py, benchmarks/results/sleeping.md). Default true.",
+    )
+    after_steps: int = Field(
+        10, ge=1, le=100_000, description="Steps at rest before a particle may sleep (-). Default 10."
+    )
+
+
 class Numerics(Strict):
     particle_spacing: float = Field(
         gt=0.0, description="Initial lattice spacing dx of the particles (m), > 0. Required."
@@ -548,6 +564,11 @@ class Numerics(Strict):
         default_factory=Splitting,
         description="Particle splitting at stretched 2D fronts (Vacondio et al. 2013): each split particle "
         "becomes 7 of a seventh of its volume (centre and hexagon), mass and momentum exactly kept.",
+    )
+    sleeping: Sleeping = Field(
+        default_factory=Sleeping,
+        description="Skip the deposit at rest: particles at rest in a neighbourhood at rest sleep until "
+        "something moves near them.",
     )
     calibrate_volumes: bool = Field(
         True, description="Scale initial volumes so the summed height equals the intended one on the lattice. Default true."

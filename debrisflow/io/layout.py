@@ -53,6 +53,7 @@ TIMESERIES_PHASE_FIELDS = {
     "max_speed": ("m/s", "largest particle speed of the phase"),
     "volume": ("m^3 (2D) or m^2 (1D)", "summed particle volume of the phase"),
     "kinetic_energy": ("J (2D) or J/m (1D)", "kinetic energy of the phase"),
+    "asleep": ("-", "particles of the phase asleep (a deposit at rest skipped, numerics.sleeping)"),
 }
 
 

@@ -50,7 +50,9 @@ def _implicit_speed(m, u, dtF, dtc):
 
 @njit(cache=True)
 def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, vss_x, vss_y, vws_x, vws_y, dnx, dny, dsx, dsy, sx, sy):
-    """One location: returns (v_s', v_w') as four floats. See the module doc.
+    """One location: returns (v_s', v_w') as four floats and the friction's
+    load, m_eff |v_s_tr| / (dt F_c): at most 1 where the solid stops (how firmly
+    it is held: sleeping particles, engine.py), 0 without friction. See the module doc.
     v_s^*, v_w^*: the velocities after the explicit part; (dnx, dny), (dsx,
     dsy): the slip D = v_w - v_s at the start of the step and after the
     explicit part (see local_update for how it is formed). (sx, sy): the bed
@@ -60,6 +62,7 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, vss_x, vss_y, vws_x, vws_y, dnx, 
     vsx, vsy, vwx, vwy = vss_x, vss_y, vws_x, vws_y
     inv_meff = 1.0 / m_s if m_s > TINY else 0.0
     resp_w = 0.0
+    load = 0.0
     M = m_s + m_w
     if m_s > TINY and m_w > TINY and k > 0.0:
         lam = k * (1.0 / m_s + 1.0 / m_w)
@@ -79,6 +82,10 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, vss_x, vss_y, vws_x, vws_y, dnx, 
         meff = 1.0 / inv_meff
         u = math.sqrt(vsx * vsx + vsy * vsy + (sx * vsx + sy * vsy) ** 2)
         un = _implicit_speed(meff, u, dt * Fc, dt * c_s)
+        if Fc > 0.0:
+            load = meff * u / (dt * Fc)
+        elif u > 0.0:
+            load = math.inf
         if u > 0.0:
             fac = un / u
         else:
@@ -95,14 +102,15 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, vss_x, vss_y, vws_x, vws_y, dnx, 
             fac = _implicit_speed(m_w, u, 0.0, dt * c_w) / u
             vwx *= fac
             vwy *= fac
-    return vsx, vsy, vwx, vwy
+    return vsx, vsy, vwx, vwy, load
 
 
 @njit(cache=True, parallel=True)
 def local_update(is_solid, n, h_own, h_oth, g_n, v_own_s, sm_own_n, sm_own_s, v_oth_n, v_oth_s, dt,
                  rho_s, rho_w, g, drag_law, drag_p0, drag_p1,
-                 s_law, tan_phi, xi, stress_mode, w_law, n_manning, metric, slope, cos_t, out):
-    """Apply :func:`local_solve` at each particle of one phase; writes ``out`` (N x 2).
+                 s_law, tan_phi, xi, stress_mode, w_law, n_manning, metric, slope, cos_t, out, load):
+    """Apply :func:`local_solve` at each particle of one phase; writes ``out``
+    (N x 2) and the friction's ``load`` (N).
 
     h_own/h_oth: this phase's / the other phase's height at the particle (m);
     v_own_s: the particle's velocity after the explicit part; v_oth_n/_s: the
@@ -159,15 +167,17 @@ def local_update(is_solid, n, h_own, h_oth, g_n, v_own_s, sm_own_n, sm_own_s, v_
         dsx = sgn * (v_oth_s[i, 0] - sm_own_s[i, 0])
         dsy = sgn * (v_oth_s[i, 1] - sm_own_s[i, 1])
         if is_solid:
-            a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, v_own_s[i, 0], v_own_s[i, 1],
-                                      v_oth_s[i, 0], v_oth_s[i, 1], dnx, dny, dsx, dsy, sx, sy)
+            a, b, c_, d, ld = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, v_own_s[i, 0], v_own_s[i, 1],
+                                          v_oth_s[i, 0], v_oth_s[i, 1], dnx, dny, dsx, dsy, sx, sy)
             out[i, 0] = a
             out[i, 1] = b
+            load[i] = ld
         else:
-            a, b, c_, d = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, v_oth_s[i, 0], v_oth_s[i, 1],
-                                      v_own_s[i, 0], v_own_s[i, 1], dnx, dny, dsx, dsy, sx, sy)
+            a, b, c_, d, ld = local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, v_oth_s[i, 0], v_oth_s[i, 1],
+                                          v_own_s[i, 0], v_own_s[i, 1], dnx, dny, dsx, dsy, sx, sy)
             out[i, 0] = c_
             out[i, 1] = d
+            load[i] = ld
 
 
 V_EPS = 1e-6  # m/s: the explicit Coulomb term's direction v / sqrt(|v|^2 + V_EPS^2)
