@@ -16,7 +16,10 @@ One step from t^n (MODEL.md section 4, and where it does better):
 5. walls: particles that crossed one are put back; finiteness checks.
 
 Absent things cost nothing: a missing phase has no arrays and no loops, no
-walls means no ghosts, no drag and no friction skip step 4. Optionally (2D),
+walls means no ghosts, no drag and no friction skip step 4. A deposit held at
+rest sleeps (numerics/sleep.py): its rows are left out of the neighbour
+lists, the Newton solves and the forces, its last heights kept for its
+neighbours, until something moves within reach. Optionally (2D),
 particles stretched at thin fronts are split between steps (numerics/splitting.py).
 """
 
