@@ -72,6 +72,30 @@ def kernel_all(kernel, dim, r, l):
     return w, F, dwdl
 
 
+@njit(cache=True, inline="always")
+def grad_scale(kernel, dim, l):
+    """sigma_d / l^(d+2): F(r, l) = grad_scale(l) * grad_shape(r / l) (see grad_shape)."""
+    return _sigma(kernel, dim) / l ** (dim + 2)
+
+
+@njit(cache=True, inline="always")
+def grad_shape(kernel, dim, q):
+    """f'(q) / q, finite at q = 0 and 0 for q >= 2, in closed form (no division
+    for Wendland C2): F = (dW/dr)/r = sigma_d / l^(d+2) * f'(q) / q, the same
+    F as :func:`kernel_all` with a precomputed scale per particle."""
+    if q >= 2.0:
+        return 0.0
+    if kernel == CUBIC_SPLINE:
+        if q < 1.0:
+            return -3.0 + 2.25 * q
+        t = 2.0 - q
+        return -0.75 * t * t / q
+    s = 1.0 - 0.5 * q
+    if dim == 1:
+        return -3.0 * s * s
+    return -5.0 * s * s * s
+
+
 def lattice_volume_factor(kernel_name: str, dim: int, eta: float) -> float:
     """Factor c such that particles of volume ``c h dx^d`` on a square lattice of
     spacing dx, with l = eta (V/h)^(1/d), sum to exactly h in the bulk.

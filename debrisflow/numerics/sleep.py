@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .neighbours import build_grid, grid_frame
+from .neighbours import SUB, build_grid, grid_frame
 
 
 @njit(cache=True, parallel=True)
@@ -44,7 +44,7 @@ def _near_any(qpos, qrad, spos, srad, ext, start, order, base, x0, y0, cell, nx,
         for k in range(nx.shape[0]):
             if hit:
                 break
-            reach = max(1, int(math.ceil(ri / ck))) + 1  # + 1: a source's ext is within its level's cell
+            reach = int(math.ceil(ri / ck)) + SUB  # a source's radius plus ext is within SUB of its level's cells
             ix = min(max(int((xi - x0) / ck), 0), nx[k] - 1)
             iy = min(max(int((yi - y0) / ck), 0), ny[k] - 1)
             for cy in range(max(iy - reach, 0), min(iy + reach + 1, ny[k])):

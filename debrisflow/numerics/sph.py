@@ -33,9 +33,10 @@ solid fraction goes to zero; h_w is capped at h_s (1 - f_min) / f_min there.
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
-from .kernels import kernel_all, kernel_w
+from .kernels import grad_scale, grad_shape, kernel_all, kernel_w
 
 @njit(cache=True, inline="always")
 def _own_sums(i, li, pos, V, offs, nbr, kernel, dim):
@@ -252,13 +253,23 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
     (engine.py, "Terrain").
     """
     eps2 = 0.01
+    nall = pos.shape[0]
+    inv_l = np.empty(nall)  # per particle, once: 1/l, the gradient's scale sigma/l^(d+2), p/(Omega h^2)
+    scale = np.empty(nall)
+    pq = np.empty(nall)
+    for j in prange(nall):
+        inv_l[j] = 1.0 / l[j]
+        scale[j] = grad_scale(kernel, dim, l[j])
+        pq[j] = p[j] / (om[j] * h[j] * h[j])
     for i in prange(nreal):
         xi = pos[i, 0]
         yi = pos[i, 1]
         vxi = vel[i, 0]
         vyi = vel[i, 1]
         li = l[i]
-        pi_ = p[i] / (om[i] * h[i] * h[i])
+        inv_li = inv_l[i]
+        scale_i = scale[i]
+        pi_ = pq[i]
         ax = 0.0
         ay = 0.0
         for m in range(offs[i], offs[i + 1]):
@@ -267,19 +278,18 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
                 continue
             dx = xi - pos[j, 0]
             dy = yi - pos[j, 1]
-            r = math.sqrt(dx * dx + dy * dy)
-            lj = l[j]
-            wi, Fi, _a = kernel_all(kernel, dim, r, li)
-            wj, Fj, _b = kernel_all(kernel, dim, r, lj)
+            r2 = dx * dx + dy * dy
+            r = math.sqrt(r2)
+            Fi = scale_i * grad_shape(kernel, dim, r * inv_li)
+            Fj = scale[j] * grad_shape(kernel, dim, r * inv_l[j])
             if Fi == 0.0 and Fj == 0.0:
                 continue
-            pj_ = p[j] / (om[j] * h[j] * h[j])
-            coef = pi_ * Fi + pj_ * Fj
+            coef = pi_ * Fi + pq[j] * Fj
             if alpha > 0.0 or beta > 0.0:
                 vr = (vxi - vel[j, 0]) * dx + (vyi - vel[j, 1]) * dy
                 if vr < 0.0:
-                    lb = 0.5 * (li + lj)
-                    mu = lb * vr / (r * r + eps2 * lb * lb)
+                    lb = 0.5 * (li + l[j])
+                    mu = lb * vr / (r2 + eps2 * lb * lb)
                     hb = 0.5 * (h[i] + h[j])
                     cb = 0.5 * (c[i] + c[j])
                     Pi = (-alpha * cb * mu + beta * mu * mu) / hb
