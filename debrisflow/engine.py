@@ -34,11 +34,10 @@ import numba
 import numpy as np
 
 from . import diagnostics as diag
-from .numerics import sph
+from .numerics import sleep, sph
 from .numerics.integrators import REAL_AXIS_LIMIT, tableau
 from .numerics.kernels import SUPPORT
 from .numerics.local_step import explicit_sources, local_update
-from .numerics import sleep
 from .numerics.neighbours import build_grid, grid_frame, neighbour_list, splice_rows
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms

@@ -53,23 +53,22 @@ def _f_df(kernel, dim, q):
 @njit(cache=True, inline="always")
 def kernel_w(kernel, dim, r, l):
     """W(r, l) (1/m^d)."""
-    f, _ = _f_df(kernel, dim, r / l)
-    return _sigma(kernel, dim) * f / l**dim
+    inv = 1.0 / l
+    f, _g = sum_shapes(kernel, dim, r * inv)
+    return _sigma(kernel, dim) * (inv if dim == 1 else inv * inv) * f
 
 
 @njit(cache=True, inline="always")
 def kernel_all(kernel, dim, r, l):
-    """(W, F, dW/dl) with F = (dW/dr)/r; r may be 0 (then F = f''-limit, finite)."""
-    q = r / l
-    f, df = _f_df(kernel, dim, q)
-    sig = _sigma(kernel, dim) / l**dim
-    w = sig * f
-    if q > 1e-12:
-        F = sig * df / (l * r)
-    else:
-        F = 0.0
-    dwdl = -sig * (dim * f + q * df) / l
-    return w, F, dwdl
+    """(W, F, dW/dl) with F = (dW/dr)/r; r may be 0 (then F = 0: a coincident
+    pair exerts no force). One division: the shapes in closed form
+    (sum_shapes, grad_shape)."""
+    inv = 1.0 / l
+    q = r * inv
+    f, g = sum_shapes(kernel, dim, q)
+    sig = _sigma(kernel, dim) * (inv if dim == 1 else inv * inv)
+    F = sig * inv * inv * grad_shape(kernel, dim, q) if q > 1e-12 else 0.0
+    return sig * f, F, -sig * inv * g
 
 
 @njit(cache=True, inline="always")
@@ -94,6 +93,33 @@ def grad_shape(kernel, dim, q):
     if dim == 1:
         return -3.0 * s * s
     return -5.0 * s * s * s
+
+
+@njit(cache=True, inline="always")
+def w_scale(kernel, dim, l):
+    """sigma_d / l^d: W(r, l) = w_scale(l) f(r / l) (see sum_shapes)."""
+    return _sigma(kernel, dim) / l**dim
+
+
+@njit(cache=True, inline="always")
+def sum_shapes(kernel, dim, q):
+    """(f(q), d f(q) + q f'(q)) for the summation height and its l-derivative:
+    W = sigma_d / l^d f and dW/dl = -sigma_d / l^(d+1) (d f + q f'), so a sum
+    over neighbours at one l needs these shapes only (the scale once)."""
+    if q >= 2.0:
+        return 0.0, 0.0
+    if kernel == CUBIC_SPLINE:
+        if q < 1.0:
+            f = 1.0 - 1.5 * q * q + 0.75 * q * q * q
+            return f, dim * f + q * q * (-3.0 + 2.25 * q)
+        t = 2.0 - q
+        return 0.25 * t * t * t, dim * 0.25 * t * t * t - 0.75 * q * t * t
+    s = 1.0 - 0.5 * q
+    if dim == 1:
+        s2 = s * s
+        return s2 * s * (1.5 * q + 1.0), s2 * (s * (1.5 * q + 1.0) - 3.0 * q * q)
+    s3 = s * s * s
+    return s3 * s * (2.0 * q + 1.0), s3 * (2.0 + 3.0 * q - 7.0 * q * q)
 
 
 def lattice_volume_factor(kernel_name: str, dim: int, eta: float) -> float:

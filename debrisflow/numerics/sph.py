@@ -36,23 +36,26 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernels import grad_scale, grad_shape, kernel_all, kernel_w
+from .kernels import grad_scale, grad_shape, kernel_all, kernel_w, sum_shapes, w_scale
 
 @njit(cache=True, inline="always")
 def _own_sums(i, li, pos, V, offs, nbr, kernel, dim):
-    """(sum_J V_J W(r_IJ, l_I), sum_J V_J dW/dl(r_IJ, l_I)) for particle i at l_I = li."""
+    """(sum_J V_J W(r_IJ, l_I), sum_J V_J dW/dl(r_IJ, l_I)) for particle i at l_I = li
+    (the kernel's shapes summed, its scales applied once: kernels.sum_shapes)."""
     xi = pos[i, 0]
     yi = pos[i, 1]
+    inv = 1.0 / li
     hs = 0.0
     dsum = 0.0
     for m in range(offs[i], offs[i + 1]):
         j = nbr[m]
         dx = xi - pos[j, 0]
         dy = yi - pos[j, 1]
-        w, F, dwdl = kernel_all(kernel, dim, math.sqrt(dx * dx + dy * dy), li)
-        hs += V[j] * w
-        dsum += V[j] * dwdl
-    return hs, dsum
+        f, g = sum_shapes(kernel, dim, math.sqrt(dx * dx + dy * dy) * inv)
+        hs += V[j] * f
+        dsum += V[j] * g
+    sig = w_scale(kernel, dim, li)
+    return sig * hs, -sig * inv * dsum
 
 
 @njit(cache=True, inline="always")
