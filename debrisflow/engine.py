@@ -135,6 +135,7 @@ class Engine:
         self.l_cap = {k: setup.growth * v for k, v in self.l.items()}
         self.n_initial = {k: p.n for k, p in setup.phases.items()}
         self._kmax = {}  # neighbours per particle bound, per list kind (see _neighbours)
+        self._rows_est: Dict[tuple, np.ndarray] = {}  # the last list's row lengths, per list kind
         self.t = 0.0
         self.step = 0
         self.wall_hits = 0
@@ -380,19 +381,27 @@ class Engine:
     BOUNDED_FILL_MAX = 16_000_000  # ... and at most this many entries (128 MB)
 
     def _neighbours(self, key, qpos, qrad, nq, spos, grid):
-        """neighbour_list with a one-scan bound from the previous list of this
-        kind. The bound is the largest row seen (plus 25 %), so its buffer is
-        nq x kmax: where a few particles (a thin front's large l) have many
-        more neighbours than the bulk, that buffer would dwarf the list (and
-        at 10^6 particles run to gigabytes), and the two-pass count/fill is
-        used instead (measured: one scan is ~20 % faster at equal rows, up to
-        5 times slower once its buffer outgrows the caches)."""
+        """neighbour_list in one scan where the previous list of this kind is
+        known. With the same queries as last time each row gets room for its
+        previous length plus 25 % (neighbour_list's ``est``: the buffer is the
+        list's size, however unequal the rows). Otherwise (the first list, a
+        changed set of queries: sleepers, splits) the bound is the largest row
+        seen plus 25 %, so its buffer is nq x kmax: where a few particles (a
+        thin front's large l) have many more neighbours than the bulk that
+        buffer would dwarf the list (at 10^6 particles, gigabytes), and the
+        two-pass count/fill is used instead (measured: one scan is ~20 %
+        faster at equal rows, up to 5 times slower once its buffer outgrows
+        the caches)."""
+        est = self._rows_est.get(key)
         kmax, total = self._kmax.get(key, (0, 0))
         if nq * kmax > self.BOUNDED_FILL_SLACK * total or nq * kmax > self.BOUNDED_FILL_MAX:
             kmax = 0
-        offs, nbr = neighbour_list(qpos, qrad, nq, spos, grid, kmax)
+        offs, nbr = neighbour_list(qpos, qrad, nq, spos, grid, kmax,
+                                   est if est is not None and est.shape[0] == nq else None)
         if nq:
-            self._kmax[key] = (int(1.25 * np.diff(offs).max()) + 4, int(offs[-1]))
+            rows = np.diff(offs)
+            self._kmax[key] = (int(1.25 * rows.max()) + 4, int(offs[-1]))
+            self._rows_est[key] = rows
         return offs, nbr
 
     @staticmethod

@@ -30,12 +30,13 @@ SUB = 2  # cells per search radius: a source j sits on the level whose cells hol
 class Grid:
     """Binning of one source set on a level hierarchy sharing one origin."""
 
-    __slots__ = ("x0", "y0", "cell", "nx", "ny", "base", "start", "order", "rad")
+    __slots__ = ("x0", "y0", "cell", "nx", "ny", "base", "start", "order", "rad", "xyr")
 
-    def __init__(self, x0, y0, cell, nx, ny, base, start, order, rad):
+    def __init__(self, x0, y0, cell, nx, ny, base, start, order, rad, xyr):
         self.x0, self.y0, self.cell = x0, y0, cell
         self.nx, self.ny, self.base = nx, ny, base
         self.start, self.order, self.rad = start, order, rad
+        self.xyr = xyr  # x, y, rad of the sources in cell order (the scans read them contiguously)
 
 
 def grid_frame(pos_list, rad_list, max_cells=50_000_000):
@@ -97,23 +98,29 @@ def _bin(pos, rad, x0, y0, cell, nx, ny):
         count[c + 1] += count[c]
     fill = count[:-1].copy()
     order = np.empty(n, dtype=np.int64)
+    xyr = np.empty((n, 3))
     for i in range(n):
         c = cid[i]
-        order[fill[c]] = i
+        m = fill[c]
+        order[m] = i
+        xyr[m, 0] = pos[i, 0]
+        xyr[m, 1] = pos[i, 1]
+        xyr[m, 2] = rad[i]
         fill[c] += 1
-    return base, count, order
+    return base, count, order, xyr
 
 
 def build_grid(pos, rad, x0, y0, cell, nx, ny):
     """Bin the source points ``pos`` with search radii ``rad`` (m)."""
-    base, start, order = _bin(pos, rad, x0, y0, cell, nx, ny)
-    return Grid(x0, y0, cell, nx, ny, base, start, order, rad)
+    base, start, order, xyr = _bin(pos, rad, x0, y0, cell, nx, ny)
+    return Grid(x0, y0, cell, nx, ny, base, start, order, rad, xyr)
 
 
 @njit(cache=True, inline="always")
-def _scan(xi, yi, ri, spos, srad, start, order, base, x0, y0, cell, nx, ny, out, p, limit):
+def _scan(xi, yi, ri, xyr, start, order, base, x0, y0, cell, nx, ny, out, p, limit):
     """Count the neighbours of (xi, yi) with radius ri; write the first
-    ``limit`` of them to out[p:]. Returns the count."""
+    ``limit`` of them to out[p:]. Returns the count. ``xyr``: the sources'
+    x, y and radius in cell order (Grid.xyr)."""
     cnt = 0
     ck = cell
     for k in range(nx.shape[0]):
@@ -124,41 +131,57 @@ def _scan(xi, yi, ri, spos, srad, start, order, base, x0, y0, cell, nx, ny, out,
             for cx in range(max(ix - reach, 0), min(ix + reach + 1, nx[k])):
                 c = base[k] + cx + nx[k] * cy
                 for m in range(start[c], start[c + 1]):
-                    j = order[m]
-                    dx = xi - spos[j, 0]
-                    dy = yi - spos[j, 1]
-                    rr = max(ri, srad[j])
+                    dx = xi - xyr[m, 0]
+                    dy = yi - xyr[m, 1]
+                    rr = max(ri, xyr[m, 2])
                     if dx * dx + dy * dy < rr * rr:
                         if cnt < limit:
-                            out[p + cnt] = j
+                            out[p + cnt] = order[m]
                         cnt += 1
         ck *= 2.0
     return cnt
 
 
 @njit(cache=True, parallel=True)
-def _count(qpos, qrad, nq, spos, srad, start, order, base, x0, y0, cell, nx, ny):
+def _count(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny):
     cnt = np.zeros(nq + 1, dtype=np.int64)
     dummy = np.empty(0, dtype=np.int64)
     for i in prange(nq):
-        cnt[i + 1] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
+        cnt[i + 1] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
                            x0, y0, cell, nx, ny, dummy, 0, 0)
     return cnt
 
 
 @njit(cache=True, parallel=True)
-def _fill(qpos, qrad, nq, spos, srad, start, order, base, x0, y0, cell, nx, ny, offs, nbr):
+def _fill(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, offs, nbr):
     for i in prange(nq):
-        _scan(qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
+        _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
               x0, y0, cell, nx, ny, nbr, offs[i], offs[i + 1] - offs[i])
 
 
 @njit(cache=True, parallel=True)
-def _fill_bounded(qpos, qrad, nq, spos, srad, start, order, base, x0, y0, cell, nx, ny, kmax, buf, cnt):
+def _fill_bounded(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, kmax, buf, cnt):
     """One scan into rows of kmax slots (buf is flat, nq * kmax)."""
     for i in prange(nq):
-        cnt[i] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], spos, srad, start, order, base,
+        cnt[i] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
                        x0, y0, cell, nx, ny, buf, i * kmax, kmax)
+
+
+@njit(cache=True, parallel=True)
+def _fill_capped(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, boffs, buf, cnt):
+    """One scan into rows of their own capacity (row i: buf[boffs[i]:boffs[i+1]])."""
+    for i in prange(nq):
+        cnt[i] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
+                       x0, y0, cell, nx, ny, buf, boffs[i], boffs[i + 1] - boffs[i])
+
+
+@njit(cache=True, parallel=True)
+def _compact_capped(buf, boffs, cnt, offs, nbr):
+    for i in prange(cnt.shape[0]):
+        p = offs[i]
+        q = boffs[i]
+        for k in range(cnt[i]):
+            nbr[p + k] = buf[q + k]
 
 
 @njit(cache=True, parallel=True)
@@ -170,16 +193,31 @@ def _compact(buf, kmax, cnt, offs, nbr):
             nbr[p + k] = buf[q + k]
 
 
-def neighbour_list(qpos, qrad, nq, spos, grid, kmax=0):
-    """CSR neighbours, in the set binned by ``grid`` (positions ``spos``), of the
-    first ``nq`` query points ``qpos`` with radii ``qrad``: (offsets of length
-    nq + 1, indices).
+def neighbour_list(qpos, qrad, nq, spos, grid, kmax=0, est=None):
+    """CSR neighbours, in the set binned by ``grid`` (positions ``spos``, which
+    the grid holds a copy of in cell order), of the first ``nq`` query points
+    ``qpos`` with radii ``qrad``: (offsets of length nq + 1, indices).
 
     With ``kmax`` > 0 (an upper estimate of the neighbours per point, e.g.
     from the previous evaluation) a single scan fills rows of kmax slots that
-    are then compacted; if any point has more, it counts and fills instead."""
+    are then compacted; if any point has more, it counts and fills instead.
+    With ``est`` (nq row lengths, e.g. the previous list's) each row gets
+    room for 1.25 est + 4: one scan where the rows differ in length (a thin
+    front's large l next to the bulk's), the count and fill if one overflows."""
     g = grid
-    args = (qpos, qrad, nq, spos, g.rad, g.start, g.order, g.base, g.x0, g.y0, g.cell, g.nx, g.ny)
+    args = (qpos, qrad, nq, g.xyr, g.start, g.order, g.base, g.x0, g.y0, g.cell, g.nx, g.ny)
+    if est is not None and nq > 0 and est.shape[0] == nq:
+        boffs = np.zeros(nq + 1, dtype=np.int64)
+        np.cumsum(est + (est >> 2) + 4, out=boffs[1:])
+        buf = np.empty(boffs[-1], dtype=np.int64)
+        cnt = np.empty(nq, dtype=np.int64)
+        _fill_capped(*args, boffs, buf, cnt)
+        if (cnt <= np.diff(boffs)).all():
+            offs = np.zeros(nq + 1, dtype=np.int64)
+            np.cumsum(cnt, out=offs[1:])
+            nbr = np.empty(offs[-1], dtype=np.int64)
+            _compact_capped(buf, boffs, cnt, offs, nbr)
+            return offs, nbr
     if kmax > 0 and nq > 0:
         buf = np.empty(nq * kmax, dtype=np.int64)
         cnt = np.empty(nq, dtype=np.int64)

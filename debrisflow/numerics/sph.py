@@ -257,48 +257,60 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
     """
     eps2 = 0.01
     nall = pos.shape[0]
-    inv_l = np.empty(nall)  # per particle, once: 1/l, the gradient's scale sigma/l^(d+2), p/(Omega h^2)
-    scale = np.empty(nall)
-    pq = np.empty(nall)
+    # per particle, once and packed in one row (one gather per neighbour): x, y, vx, vy, l, 1/l,
+    # the gradient's scale sigma/l^(d+2), p/(Omega h^2), V, h, c
+    pk = np.empty((nall, 11))
     for j in prange(nall):
-        inv_l[j] = 1.0 / l[j]
-        scale[j] = grad_scale(kernel, dim, l[j])
-        pq[j] = p[j] / (om[j] * h[j] * h[j])
+        pk[j, 0] = pos[j, 0]
+        pk[j, 1] = pos[j, 1]
+        pk[j, 2] = vel[j, 0]
+        pk[j, 3] = vel[j, 1]
+        pk[j, 4] = l[j]
+        pk[j, 5] = 1.0 / l[j]
+        pk[j, 6] = grad_scale(kernel, dim, l[j])
+        pk[j, 7] = p[j] / (om[j] * h[j] * h[j])
+        pk[j, 8] = V[j]
+        pk[j, 9] = h[j]
+        pk[j, 10] = c[j]
+    visc = alpha > 0.0 or beta > 0.0
     for i in prange(nreal):
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        vxi = vel[i, 0]
-        vyi = vel[i, 1]
-        li = l[i]
-        inv_li = inv_l[i]
-        scale_i = scale[i]
-        pi_ = pq[i]
+        xi = pk[i, 0]
+        yi = pk[i, 1]
+        vxi = pk[i, 2]
+        vyi = pk[i, 3]
+        li = pk[i, 4]
+        inv_li = pk[i, 5]
+        scale_i = pk[i, 6]
+        pi_ = pk[i, 7]
+        hi = pk[i, 9]
+        ci = pk[i, 10]
         ax = 0.0
         ay = 0.0
         for m in range(offs[i], offs[i + 1]):
             j = nbr[m]
             if j == i:
                 continue
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
+            dx = xi - pk[j, 0]
+            dy = yi - pk[j, 1]
             r2 = dx * dx + dy * dy
             r = math.sqrt(r2)
             Fi = scale_i * grad_shape(kernel, dim, r * inv_li)
-            Fj = scale[j] * grad_shape(kernel, dim, r * inv_l[j])
+            Fj = pk[j, 6] * grad_shape(kernel, dim, r * pk[j, 5])
             if Fi == 0.0 and Fj == 0.0:
                 continue
-            coef = pi_ * Fi + pq[j] * Fj
-            if alpha > 0.0 or beta > 0.0:
-                vr = (vxi - vel[j, 0]) * dx + (vyi - vel[j, 1]) * dy
+            coef = pi_ * Fi + pk[j, 7] * Fj
+            if visc:
+                vr = (vxi - pk[j, 2]) * dx + (vyi - pk[j, 3]) * dy
                 if vr < 0.0:
-                    lb = 0.5 * (li + l[j])
+                    lb = 0.5 * (li + pk[j, 4])
                     mu = lb * vr / (r2 + eps2 * lb * lb)
-                    hb = 0.5 * (h[i] + h[j])
-                    cb = 0.5 * (c[i] + c[j])
+                    hb = 0.5 * (hi + pk[j, 9])
+                    cb = 0.5 * (ci + pk[j, 10])
                     Pi = (-alpha * cb * mu + beta * mu * mu) / hb
                     coef += Pi * 0.5 * (Fi + Fj)
-            ax -= V[j] * coef * dx
-            ay -= V[j] * coef * dy
+            vj = pk[j, 8]
+            ax -= vj * coef * dx
+            ay -= vj * coef * dy
         ax -= kappa_g[i] * grad_other[i, 0]
         ay -= kappa_g[i] * grad_other[i, 1]
         if metric:
