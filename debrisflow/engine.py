@@ -450,7 +450,8 @@ class Engine:
             clk.lap("local_step")
             at_rest = {}
             for k in self.names:
-                vel_new[k][self.asleep[k]] = 0.0
+                if k in self._awake:  # some sleep
+                    vel_new[k][self.asleep[k]] = 0.0
                 pos_new[k] += 0.5 * dt * (vel_new[k] - vel_star[k])
                 rest = np.all(self.vel[k] == 0.0, axis=1) & np.all(vel_new[k] == 0.0, axis=1)
                 pos_new[k][rest] = self.pos[k][rest]
@@ -473,7 +474,7 @@ class Engine:
         n_all = sum(v.size for v in self.V.values())
         self.particle_steps += n_all
         if self.sleep_after:
-            self.slept += sum(int(a.sum()) for a in self.asleep.values())
+            self.slept += sum(int(self.asleep[k].sum()) for k in self._awake)
             self._sleep_update(at_rest, dt)
         clk.lap("integration")
 
