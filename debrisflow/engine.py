@@ -3,8 +3,10 @@
 One step from t^n (MODEL.md section 4, and where it does better):
 
 1. evaluate the right-hand side at (x^n, v^n): ghosts for walls, a multi-level
-   cell grid shared by both phases, neighbour lists, summation heights (Newton
-   on l), the other phase interpolated at each particle (its height by a sum,
+   cell grid shared by both phases, neighbour lists (the last ones kept
+   while the particles have moved less than their margin: Engine._reusable),
+   summation heights (Newton on l), the other phase interpolated at each
+   particle (its height by a sum,
    its velocity by a linearly consistent fit), partial pressures, accelerations;
 2. dt = CFL min l/(c + |v|), clipped to dt_max and to the next output time;
 3. the remaining stages of the explicit Runge-Kutta tableau (hyperbolic part);
@@ -49,6 +51,7 @@ NEWTON_TOL = 1e-8
 NEWTON_MAXIT = 30
 EXPLICIT_SAFETY = 0.9  # of the real-axis stability limit, for explicit drag
 EXTEND_FRACTION = 0.05  # up to this share of a phase's particles outgrowing their lists: extend those rows only
+REUSE_ROOM = 1.02  # kept lists serve while every support, grown by this, plus twice the motion fits them
 CELL_MARGIN = 1.1  # search radius = support * margin, so that l may grow by 10% within a stage (else the lists are rebuilt)
 
 
@@ -135,6 +138,8 @@ class Engine:
         self.l_cap = {k: setup.growth * v for k, v in self.l.items()}
         self.n_initial = {k: p.n for k, p in setup.phases.items()}
         self._kmax = {}  # neighbours per particle bound, per list kind (see _neighbours)
+        self._lists = None  # the last neighbour lists built and what they cover (see _reusable)
+        self._awake_version = 0
         self._rows_est: Dict[tuple, np.ndarray] = {}  # the last list's row lengths, per list kind
         self.t = 0.0
         self.step = 0
@@ -172,6 +177,7 @@ class Engine:
 
     def _reset_sleep(self) -> None:
         """Everybody awake, no step at rest counted (after particles were added or removed)."""
+        self._awake_version = getattr(self, "_awake_version", 0) + 1  # the kept neighbour lists are void
         self.rest = {k: np.zeros(v.size, dtype=np.int64) for k, v in self.V.items()}
         self.asleep = {k: np.zeros(v.size, dtype=bool) for k, v in self.V.items()}
         self._awake: Dict[str, np.ndarray] = {}  # phase -> indices of its awake particles, while some sleep
@@ -213,6 +219,7 @@ class Engine:
                 self._check_finite(k, pos[k], vel[k], "in a stage of the step from")
         ev: Dict[str, PhaseEval] = {}
         margin = CELL_MARGIN
+        moved = self._reusable(pos)  # the last lists still hold every pair within reach: their build moved this far
         for attempt in range(4):
             allpos, rads = {}, {}
             for k in self.names:
@@ -225,34 +232,46 @@ class Engine:
                 # search radius: the support with a margin, within the cap
                 rad = SUPPORT * np.minimum(self.l[k] * margin, self.l_cap[k])
                 rads[k] = self._ext(rad, allpos[k][2])
-            x0, y0, cell, nx, ny = grid_frame([a[0] for a in allpos.values()], list(rads.values()))
-            grids = {k: build_grid(allpos[k][0], rads[k], x0, y0, cell, nx, ny) for k in self.names}
+            ghosts = any(a[2].size for a in allpos.values())
+            if ghosts:  # a wall within reach: lists are built with the ghosts of this evaluation
+                moved = None
+            if moved is None:
+                x0, y0, cell, nx, ny = grid_frame([a[0] for a in allpos.values()], list(rads.values()))
+                grids = {k: build_grid(allpos[k][0], rads[k], x0, y0, cell, nx, ny) for k in self.names}
             bad = 0
             for k in self.names:
                 P, gn, par = allpos[k]
                 n = pos[k].shape[0]
                 V = self._ext(self.V[k], par)
                 aw = self._awake.get(k)
-                if aw is None:
+                if moved is not None:  # covers l up to what the list's radius less twice the motion reaches
+                    offs, nbr = self._lists["own"][k]
+                    l_list = (self._lists["rads"][k][:n] - 2.0 * moved) / SUPPORT
+                elif aw is None:
                     offs, nbr = self._neighbours(("own", k), P, rads[k], n, P, grids[k])
                 else:
                     offs, nbr = self._rows_list(("own", k), P, rads[k], aw, n, P, grids[k])
+                if moved is None:
+                    l_list = rads[k][:n] / SUPPORT
                 clk.lap("neighbours")
                 l = self.l[k]
                 flags = np.zeros(n, dtype=np.int64)
                 if aw is None:
                     h = np.empty(n)
                     om = np.empty(n)
-                    nbad = sph.summation_heights(P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, n, offs, nbr,
+                    nbad = sph.summation_heights(P, V, l, self.l_cap[k], l_list, n, offs, nbr,
                                                  s.kernel, s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h, om,
                                                  flags)
                 else:  # the sleepers keep their last heights
                     h = self._cache[k][0].copy()
                     om = self._cache[k][1].copy()
-                    nbad = sph.summation_heights_rows(aw, P, V, l, self.l_cap[k], rads[k][:n] / SUPPORT, offs, nbr,
+                    nbad = sph.summation_heights_rows(aw, P, V, l, self.l_cap[k], l_list, offs, nbr,
                                                       s.kernel, s.dim, s.eta, NEWTON_TOL, NEWTON_MAXIT, s.grad_h, h,
                                                       om, flags)
                 clk.lap("heights")
+                if nbad and moved is not None:  # an l outgrew the kept list: build afresh
+                    bad += nbad
+                    break
                 if nbad and not self.has_walls and nbad <= EXTEND_FRACTION * n:
                     offs, nbr, nbad, grids[k] = self._extend_rows(k, P, V, rads[k], n, grids[k], offs, nbr, h, om,
                                                                   flags)
@@ -265,6 +284,9 @@ class Engine:
                 clk.lap("terrain" if self.metric else "heights")
             if bad == 0:
                 break
+            if moved is not None:
+                moved = None
+                continue
             margin *= 1.5
         # other-phase interpolation (needs both phases' l and h)
         grad = {k: np.zeros((ev[k].n, 2)) for k in self.names}
@@ -273,7 +295,9 @@ class Engine:
                 a, b = ev[k], ev[o]
                 clk.lap("interpolation")
                 aw = self._awake.get(k)
-                if aw is None:
+                if moved is not None:
+                    offs, nbr = self._lists["cross"][k]
+                elif aw is None:
                     offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o])
                 else:
                     offs, nbr = self._rows_list(("cross", k), a.pos, rads[k], aw, a.n, b.pos, grids[o])
@@ -291,6 +315,10 @@ class Engine:
                     if self.drag:
                         a.v_sm = self._own_smoothed(a, a.vel)
             clk.lap("interpolation")
+        if moved is None and not ghosts:  # kept for the next evaluations while they move little
+            self._lists = {"pos": {k: pos[k].copy() for k in self.names}, "rads": rads,
+                           "own": {k: ev[k].own for k in self.names},
+                           "cross": {k: ev[k].cross for k in self.names}, "version": self._awake_version}
         # pressures and accelerations
         for k in self.names:
             e = ev[k]
@@ -332,6 +360,28 @@ class Engine:
             self._cache = {k: (ev[k].h, ev[k].om, ev[k].h_oth, grad[k], ev[k].acc, ev[k].l) for k in self.names}
         clk.lap("forces")
         return ev
+
+    def _reusable(self, pos) -> Optional[float]:
+        """How far the particles moved since the last lists were built, if
+        those still hold every pair within the kernel supports: a pair closer
+        than SUPPORT max(l_i, l_j) now was closer than that + 2 D then (D
+        the largest motion since), so the lists serve while SUPPORT l + 2 D
+        is within the radius they were built with, for every particle (the
+        Newton solves then cover l up to (that radius - 2 D) / SUPPORT, and
+        build afresh if one needs more). Not where a wall makes ghosts (they
+        change), nor once the particles or the sleepers changed. In
+        practice: the third stage of RK4 (at the time of the second), slow
+        flows, a deposit creeping."""
+        L = self._lists
+        if L is None or L["version"] != self._awake_version:
+            return None
+        if any(pos[k].shape[0] != L["pos"][k].shape[0] for k in self.names):
+            return None
+        moved = max(float(np.sqrt(((pos[k] - L["pos"][k]) ** 2).sum(axis=1).max(initial=0.0))) for k in self.names)
+        for k in self.names:  # each support, with room for l to grow 2 % in the Newton solve
+            if np.any(SUPPORT * REUSE_ROOM * self.l[k] + 2.0 * moved > L["rads"][k][: self.l[k].size]):
+                return None
+        return moved
 
     def _rows_list(self, key, qpos, qrad, rows, n, spos, grid):
         """The neighbour lists of the particles ``rows`` only (the awake ones),
@@ -500,6 +550,7 @@ class Engine:
                 self.l[k][sl] = self._cache[k][5][sl]
         if slept or woken:
             self._awake = {k: np.nonzero(~a)[0] for k, a in self.asleep.items() if a.any()}
+            self._awake_version += 1
 
     def _local_step(self, ev1, vel_star, dt):
         s = self.s

@@ -395,3 +395,33 @@ def test_splice_rows_replaces_only_the_listed_rows():
     o, n = splice_rows(offs, nbr, rows, sub_offs, sub_nbr)
     assert o.tolist() == [0, 2, 5, 7, 8]
     assert n.tolist() == [10, 11, 20, 21, 22, 13, 14, 23]
+
+
+def test_kept_neighbour_lists_give_the_fresh_evaluation():
+    """engine._reusable: after particles move by 1 % of l the last lists
+    still cover every kernel support and are kept; the evaluation (heights,
+    Omega, l, other phase's height and velocity, accelerations) equals the
+    one with lists built afresh to round-off (the sums run in another
+    order). After a move of 30 % of l they are not kept."""
+    setup = _two_phase_setup()
+    setup.walls_2d = np.empty((0, 4))
+    setup.wall_corners = np.empty((0, 2), dtype=np.int64)
+    eng = Engine(setup)
+    eng.evaluate(eng.pos, eng.vel)
+    built = eng._lists
+    rng = np.random.default_rng(3)
+    l0 = {k: v.copy() for k, v in eng.l.items()}
+    moved = {k: eng.pos[k] + 0.01 * eng.l[k][:, None] * rng.uniform(-0.7, 0.7, eng.pos[k].shape) for k in eng.names}
+    assert eng._reusable(moved) is not None
+    kept = eng.evaluate(moved, eng.vel)
+    assert eng._lists is built  # kept, not rebuilt
+    for k in eng.names:
+        eng.l[k][:] = l0[k]
+    eng._lists = None
+    fresh = eng.evaluate(moved, eng.vel)
+    for k in eng.names:
+        for name in ("h", "om", "l", "h_oth", "v_oth", "acc"):
+            a, b = getattr(kept[k], name), getattr(fresh[k], name)
+            assert np.abs(a - b).max() <= 1e-11 * max(np.abs(b).max(), 1.0), (k, name)
+    far = {k: eng.pos[k] + 0.3 * eng.l[k][:, None] * rng.uniform(-1.0, 1.0, eng.pos[k].shape) for k in eng.names}
+    assert eng._reusable(far) is None

@@ -60,12 +60,17 @@ def _moved(run, phase):
 def test_no_walls_same_answer_as_walls_never_reached():
     """Walls at -50 and +50 m (the column spreads to ~4 m in 1 s): no ghost
     particle is ever made and no particle is put back, so the run equals the
-    run without walls to the bit (asserted 0)."""
+    run without walls to round-off (asserted 1e-10 m, measured 4e-12: where
+    a particle's l outgrows its list, the run with walls rebuilds all lists
+    with a larger margin instead of widening that particle's row, so its
+    lists, kept between Runge-Kutta stages while the particles move less
+    than the margin, are kept at other stages and sum in another order; with
+    lists rebuilt at every stage the two runs were equal to the bit)."""
     walled = run_dict(_column(walls=[dict(type="point", x=-50.0), dict(type="point", x=50.0)]))
     free = run_dict(_column())
     assert walled.stats.status == free.stats.status == "complete"
     assert walled.stats.steps == free.stats.steps
-    assert _max_diff(walled, free, "solid") == 0.0
+    assert _max_diff(walled, free, "solid") <= 1e-10
     assert _moved(free, "solid") > 0.5  # not vacuous: the column collapsed
 
 
