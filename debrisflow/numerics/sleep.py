@@ -5,22 +5,27 @@ friction projection gives v = 0 exactly, and its position is then kept
 exactly) has, while every particle it interacts with is at rest too, the
 same neighbours, the same summation height and the same zero velocity at
 every step. Recomputing it is wasted work. The engine (engine.py) keeps, per
-particle, the number of consecutive steps it has been at rest, and after
-each step
+particle, the number of consecutive steps it has been held firmly at rest
+(exactly zero velocity, and the friction's load m_eff |v_tr| / (dt F_c) of
+the local step at most engine.SLEEP_LOAD = 0.9: a pile's flanks at the angle
+of repose stay awake), and after each step
 
-* puts to sleep the particles i at rest for ``after`` steps (quiet) that have
-  no particle j that is not quiet within ``max(2 rad_i, rad_j) + 2 D_j``
-  (rad the search radius of each, so at least two of i's neighbour rings;
-  D_j = 2 dt |v_j|, twice the distance j travels in a step),
-* wakes the sleepers that have a moving particle within
-  ``max(rad_i, rad_j) + 2 D_j``.
+* wakes the sleepers that have a moving particle j within
+  ``max(rad_i, rad_j) + 2 D_j`` (rad the search radius of each, D_j = 2 dt
+  |v_j|, twice the distance j travels in a step);
+* puts to sleep the particles i held for ``after`` steps (quiet) that have
+  no moving particle within ``max(2 rad_i, rad_j) + 2 D_j`` (at least two of
+  i's neighbour rings) and no particle at rest but not quiet within
+  ``max(rad_i, rad_j)``.
 
-The two distances differ (hysteresis), so a sleeper is never within reach of
-a particle in motion: a mover would have to cross a ring of awake particles
-at rest, waking the sleepers behind it as it goes. A sleeper's neighbour
-search, Newton solve, cross-phase sums and forces are skipped; its last
-height, grad-h factor and cross-phase values are kept for the sums of its
-awake neighbours, its acceleration is zero and its velocity stays zero.
+The two distances from a moving particle differ (hysteresis), so a sleeper
+is never within reach of a particle in motion: a mover would have to cross a
+ring of awake particles, waking the sleepers behind it as it goes; a particle
+at rest that starts to move moves little in its first step. A sleeper's
+neighbour search, Newton solve, cross-phase sums and forces are skipped; its
+last height, grad-h factor, cross-phase values, l and explicit acceleration
+are kept (its stage positions then move as an awake particle's at rest
+would), and the local step's result for it is zero.
 """
 
 import math
