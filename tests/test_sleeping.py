@@ -102,3 +102,20 @@ def test_a_block_arriving_wakes_the_layer_it_pushes():
     layer = full.snapshots[0].phases["solid"]["position"][:, 0] > -0.01
     moved = np.abs(full.last.phases["solid"]["position"] - full.snapshots[1].phases["solid"]["position"])[layer, 0]
     assert moved.max() > 1.0 and (moved > 1e-3).sum() > 100
+
+
+def test_sleeping_with_erosion_same_answer():
+    """The pile case with an erodible bed (growth rate 0.02 1/m, 0.3 m deep):
+    the entrainment runs under the moving particles only, so sleeping changes
+    neither the deposit (1e-4 m asserted, measured 1.3e-6) nor the eroded
+    volume (1e-6 relative asserted, measured 1.7e-8), with 25 % of the
+    particle-steps asleep."""
+    ero = 'erosion={"law": "growth_rate", "growth_rate": 0.02, "erodible_depth": 0.3, "bed_porosity": 0.0}'
+    full = run_file(CASE, [f"numerics.particle_spacing={DX}", ero, "numerics.sleeping.enabled=false"])
+    lazy = run_file(CASE, [f"numerics.particle_spacing={DX}", ero])
+    assert full.stats.steps == lazy.stats.steps
+    assert lazy.stats.asleep_particle_steps >= 0.15 * lazy.stats.particle_steps
+    va, vb = full.stats.eroded_volume["solid"], lazy.stats.eroded_volume["solid"]
+    assert va > 1.0 and abs(va - vb) <= 1e-6 * va
+    for a, b in zip(full.snapshots, lazy.snapshots):
+        assert np.abs(a.phases["solid"]["position"] - b.phases["solid"]["position"]).max() <= 1e-4
