@@ -137,10 +137,9 @@ class Engine:
         self.l0 = {k: v.copy() for k, v in self.l.items()}  # resolution of each particle at its creation
         self.l_cap = {k: setup.growth * v for k, v in self.l.items()}
         self.n_initial = {k: p.n for k, p in setup.phases.items()}
-        self._kmax = {}  # neighbours per particle bound, per list kind (see _neighbours)
         self._lists = None  # the last neighbour lists built and what they cover (see _reusable)
         self._awake_version = 0
-        self._rows_est: Dict[tuple, np.ndarray] = {}  # the last list's row lengths, per list kind
+        self._rows_est: Dict[tuple, np.ndarray] = {}  # the last list's row lengths, per list kind (_neighbours)
         self.t = 0.0
         self.step = 0
         self.wall_hits = 0
@@ -250,7 +249,7 @@ class Engine:
                 elif aw is None:
                     offs, nbr = self._neighbours(("own", k), P, rads[k], n, P, grids[k])
                 else:
-                    offs, nbr = self._rows_list(("own", k), P, rads[k], aw, n, P, grids[k])
+                    offs, nbr = self._neighbours(("own", k), P, rads[k], n, P, grids[k], aw)
                 if moved is None:
                     l_list = rads[k][:n] / SUPPORT
                 clk.lap("neighbours")
@@ -300,7 +299,7 @@ class Engine:
                 elif aw is None:
                     offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o])
                 else:
-                    offs, nbr = self._rows_list(("cross", k), a.pos, rads[k], aw, a.n, b.pos, grids[o])
+                    offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o], aw)
                 clk.lap("neighbours")
                 a.cross = (offs, nbr)
                 sph.cross_interpolate(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, offs, nbr, s.kernel, s.dim,
@@ -383,16 +382,6 @@ class Engine:
                 return None
         return moved
 
-    def _rows_list(self, key, qpos, qrad, rows, n, spos, grid):
-        """The neighbour lists of the particles ``rows`` only (the awake ones),
-        as a list over all n rows in which the others' rows are empty."""
-        sub, nbr = self._neighbours(key, qpos[rows], qrad[rows], rows.size, spos, grid)
-        cnt = np.zeros(n, dtype=np.int64)
-        cnt[rows] = np.diff(sub)
-        offs = np.zeros(n + 1, dtype=np.int64)
-        np.cumsum(cnt, out=offs[1:])
-        return offs, nbr
-
     def _extend_rows(self, k, P, V, rad, n, grid, offs, nbr, h, om, flags):
         """The few particles whose l outgrew their neighbour list (an edge at
         the start, a thinning front): widen their search radius (in ``rad``,
@@ -413,9 +402,9 @@ class Engine:
                 break
             rad[rows] = np.minimum(1.5 * rad[rows], SUPPORT * self.l_cap[k][rows])
             grid = build_grid(P, rad, *grid_frame([P], [rad]))
-            _, reach = neighbour_list(P[rows], rad[rows], rows.size, P, grid, 0)
+            _, reach = neighbour_list(P[rows], rad[rows], rows.size, P, grid)
             touched = np.union1d(rows, reach)
-            sub_offs, sub_nbr = neighbour_list(P[touched], rad[touched], touched.size, P, grid, 0)
+            sub_offs, sub_nbr = neighbour_list(P[touched], rad[touched], touched.size, P, grid)
             offs, nbr = splice_rows(offs, nbr, touched, sub_offs, sub_nbr)
             clk.lap("neighbours")
             flags[rows] = 0
@@ -427,31 +416,29 @@ class Engine:
                 break
         return offs, nbr, int(flags.sum()), grid
 
-    BOUNDED_FILL_SLACK = 2.0  # the one-scan fill's rows may hold at most this times the last list's entries
-    BOUNDED_FILL_MAX = 16_000_000  # ... and at most this many entries (128 MB)
-
-    def _neighbours(self, key, qpos, qrad, nq, spos, grid):
-        """neighbour_list in one scan where the previous list of this kind is
-        known. With the same queries as last time each row gets room for its
-        previous length plus 25 % (neighbour_list's ``est``: the buffer is the
-        list's size, however unequal the rows). Otherwise (the first list, a
-        changed set of queries: sleepers, splits) the bound is the largest row
-        seen plus 25 %, so its buffer is nq x kmax: where a few particles (a
-        thin front's large l) have many more neighbours than the bulk that
-        buffer would dwarf the list (at 10^6 particles, gigabytes), and the
-        two-pass count/fill is used instead (measured: one scan is ~20 %
-        faster at equal rows, up to 5 times slower once its buffer outgrows
-        the caches)."""
-        est = self._rows_est.get(key)
-        kmax, total = self._kmax.get(key, (0, 0))
-        if nq * kmax > self.BOUNDED_FILL_SLACK * total or nq * kmax > self.BOUNDED_FILL_MAX:
-            kmax = 0
-        offs, nbr = neighbour_list(qpos, qrad, nq, spos, grid, kmax,
-                                   est if est is not None and est.shape[0] == nq else None)
-        if nq:
-            rows = np.diff(offs)
-            self._kmax[key] = (int(1.25 * rows.max()) + 4, int(offs[-1]))
-            self._rows_est[key] = rows
+    def _neighbours(self, key, qpos, qrad, nq, spos, grid, rows=None):
+        """neighbour_list of the nq query points, or of ``rows`` of them only
+        (the awake ones: a list over all nq rows in which the others are
+        empty). One scan where the previous list of this kind gives each row
+        its room (its last length plus 25 %; the rows of the sleepers keep
+        theirs for when they wake), else a count and a fill (the first list,
+        a changed number of particles)."""
+        last = self._rows_est.get(key)
+        if last is not None and last.shape[0] != nq:
+            last = None
+        if rows is None:
+            offs, nbr = neighbour_list(qpos, qrad, nq, spos, grid, last)
+            self._rows_est[key] = np.diff(offs)
+            return offs, nbr
+        sub, nbr = neighbour_list(qpos[rows], qrad[rows], rows.size, spos, grid,
+                                  None if last is None else last[rows])
+        cnt = np.zeros(nq, dtype=np.int64)
+        cnt[rows] = np.diff(sub)
+        offs = np.zeros(nq + 1, dtype=np.int64)
+        np.cumsum(cnt, out=offs[1:])
+        est = cnt.copy() if last is None else last.copy()
+        est[rows] = cnt[rows]
+        self._rows_est[key] = est
         return offs, nbr
 
     @staticmethod

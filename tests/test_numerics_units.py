@@ -141,6 +141,12 @@ def test_neighbour_list_equals_brute_force_same_set(dim):
     got = _listed(offs, nbr, pos.shape[0])
     assert got == _brute(pos, rad, pos.shape[0], pos, rad)
     assert all(i in s for i, s in enumerate(got))
+    # the one-scan fill with row estimates (the engine's, from the last list): the same list,
+    # with exact estimates and with rows that overflow theirs (count and fill then)
+    rows = np.diff(offs)
+    for est in (rows, rows // 3):
+        o2, n2 = neighbour_list(pos, rad, pos.shape[0], pos, g, est)
+        assert np.array_equal(o2, offs) and np.array_equal(n2, nbr)
 
 
 @pytest.mark.parametrize("dim", [1, 2])

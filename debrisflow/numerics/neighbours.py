@@ -160,15 +160,7 @@ def _fill(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, offs, n
 
 
 @njit(cache=True, parallel=True)
-def _fill_bounded(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, kmax, buf, cnt):
-    """One scan into rows of kmax slots (buf is flat, nq * kmax)."""
-    for i in prange(nq):
-        cnt[i] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
-                       x0, y0, cell, nx, ny, buf, i * kmax, kmax)
-
-
-@njit(cache=True, parallel=True)
-def _fill_capped(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, boffs, buf, cnt):
+def _fill_rows(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, boffs, buf, cnt):
     """One scan into rows of their own capacity (row i: buf[boffs[i]:boffs[i+1]])."""
     for i in prange(nq):
         cnt[i] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
@@ -176,7 +168,7 @@ def _fill_capped(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, 
 
 
 @njit(cache=True, parallel=True)
-def _compact_capped(buf, boffs, cnt, offs, nbr):
+def _compact(buf, boffs, cnt, offs, nbr):
     for i in prange(cnt.shape[0]):
         p = offs[i]
         q = boffs[i]
@@ -184,26 +176,15 @@ def _compact_capped(buf, boffs, cnt, offs, nbr):
             nbr[p + k] = buf[q + k]
 
 
-@njit(cache=True, parallel=True)
-def _compact(buf, kmax, cnt, offs, nbr):
-    for i in prange(cnt.shape[0]):
-        p = offs[i]
-        q = i * kmax
-        for k in range(cnt[i]):
-            nbr[p + k] = buf[q + k]
-
-
-def neighbour_list(qpos, qrad, nq, spos, grid, kmax=0, est=None):
+def neighbour_list(qpos, qrad, nq, spos, grid, est=None):
     """CSR neighbours, in the set binned by ``grid`` (positions ``spos``, which
     the grid holds a copy of in cell order), of the first ``nq`` query points
     ``qpos`` with radii ``qrad``: (offsets of length nq + 1, indices).
 
-    With ``kmax`` > 0 (an upper estimate of the neighbours per point, e.g.
-    from the previous evaluation) a single scan fills rows of kmax slots that
-    are then compacted; if any point has more, it counts and fills instead.
     With ``est`` (nq row lengths, e.g. the previous list's) each row gets
-    room for 1.25 est + 4: one scan where the rows differ in length (a thin
-    front's large l next to the bulk's), the count and fill if one overflows."""
+    room for 1.25 est + 4 and a single scan fills them (the buffer is about
+    the list's size however unequal the rows: a thin front's large l next to
+    the bulk's); without it, or if a row overflows, it counts and fills."""
     g = grid
     args = (qpos, qrad, nq, g.xyr, g.start, g.order, g.base, g.x0, g.y0, g.cell, g.nx, g.ny)
     if est is not None and nq > 0 and est.shape[0] == nq:
@@ -211,22 +192,12 @@ def neighbour_list(qpos, qrad, nq, spos, grid, kmax=0, est=None):
         np.cumsum(est + (est >> 2) + 4, out=boffs[1:])
         buf = np.empty(boffs[-1], dtype=np.int64)
         cnt = np.empty(nq, dtype=np.int64)
-        _fill_capped(*args, boffs, buf, cnt)
+        _fill_rows(*args, boffs, buf, cnt)
         if (cnt <= np.diff(boffs)).all():
             offs = np.zeros(nq + 1, dtype=np.int64)
             np.cumsum(cnt, out=offs[1:])
             nbr = np.empty(offs[-1], dtype=np.int64)
-            _compact_capped(buf, boffs, cnt, offs, nbr)
-            return offs, nbr
-    if kmax > 0 and nq > 0:
-        buf = np.empty(nq * kmax, dtype=np.int64)
-        cnt = np.empty(nq, dtype=np.int64)
-        _fill_bounded(*args, kmax, buf, cnt)
-        if cnt.max() <= kmax:
-            offs = np.zeros(nq + 1, dtype=np.int64)
-            np.cumsum(cnt, out=offs[1:])
-            nbr = np.empty(offs[-1], dtype=np.int64)
-            _compact(buf, kmax, cnt, offs, nbr)
+            _compact(buf, boffs, cnt, offs, nbr)
             return offs, nbr
     cnt = _count(*args)
     offs = np.cumsum(cnt)
