@@ -176,7 +176,7 @@ class Engine:
 
     def _reset_sleep(self) -> None:
         """Everybody awake, no step at rest counted (after particles were added or removed)."""
-        self._awake_version = getattr(self, "_awake_version", 0) + 1  # the kept neighbour lists are void
+        self._awake_version += 1  # the kept neighbour lists are void
         self.rest = {k: np.zeros(v.size, dtype=np.int64) for k, v in self.V.items()}
         self.asleep = {k: np.zeros(v.size, dtype=bool) for k, v in self.V.items()}
         self._awake: Dict[str, np.ndarray] = {}  # phase -> indices of its awake particles, while some sleep
@@ -228,9 +228,7 @@ class Engine:
                     allpos[k] = (np.vstack([pos[k], gp]), gn, par)
                 else:
                     allpos[k] = (pos[k], np.empty((0, 2, 2)), np.empty(0, dtype=np.int64))
-                # search radius: the support with a margin, within the cap
-                rad = SUPPORT * np.minimum(self.l[k] * margin, self.l_cap[k])
-                rads[k] = self._ext(rad, allpos[k][2])
+                rads[k] = self._ext(self._search_radius(k, margin), allpos[k][2])
             ghosts = any(a[2].size for a in allpos.values())
             if ghosts:  # a wall within reach: lists are built with the ghosts of this evaluation
                 moved = None
@@ -246,11 +244,8 @@ class Engine:
                 if moved is not None:  # covers l up to what the list's radius less twice the motion reaches
                     offs, nbr = self._lists["own"][k]
                     l_list = (self._lists["rads"][k][:n] - 2.0 * moved) / SUPPORT
-                elif aw is None:
-                    offs, nbr = self._neighbours(("own", k), P, rads[k], n, P, grids[k])
                 else:
                     offs, nbr = self._neighbours(("own", k), P, rads[k], n, P, grids[k], aw)
-                if moved is None:
                     l_list = rads[k][:n] / SUPPORT
                 clk.lap("neighbours")
                 l = self.l[k]
@@ -296,8 +291,6 @@ class Engine:
                 aw = self._awake.get(k)
                 if moved is not None:
                     offs, nbr = self._lists["cross"][k]
-                elif aw is None:
-                    offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o])
                 else:
                     offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o], aw)
                 clk.lap("neighbours")
@@ -359,6 +352,10 @@ class Engine:
             self._cache = {k: (ev[k].h, ev[k].om, ev[k].h_oth, grad[k], ev[k].acc, ev[k].l) for k in self.names}
         clk.lap("forces")
         return ev
+
+    def _search_radius(self, k, margin=CELL_MARGIN):
+        """Search radius of phase k's real particles: the support with a margin, within the cap."""
+        return SUPPORT * np.minimum(self.l[k] * margin, self.l_cap[k])
 
     def _reusable(self, pos) -> Optional[float]:
         """How far the particles moved since the last lists were built, if
@@ -525,7 +522,7 @@ class Engine:
         if not any(a.any() for a in self.asleep.values()) and not any(
                 (r >= self.sleep_after).any() for r in self.rest.values()):
             return
-        rad = [SUPPORT * np.minimum(self.l[k] * CELL_MARGIN, self.l_cap[k]) for k in self.names]
+        rad = [self._search_radius(k) for k in self.names]
         travel = [self.SLEEP_REACH * dt * np.sqrt((self.vel[k] ** 2).sum(axis=1)) for k in self.names]
         slept, woken = sleep.update([~at_rest[k] for k in self.names], [self.rest[k] for k in self.names],
                                     [self.asleep[k] for k in self.names], [self.pos[k] for k in self.names], rad,

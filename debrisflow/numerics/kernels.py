@@ -33,24 +33,6 @@ def _sigma(kernel, dim):
 
 
 @njit(cache=True, inline="always")
-def _f_df(kernel, dim, q):
-    """Shape f(q) and its derivative f'(q)."""
-    if q >= 2.0:
-        return 0.0, 0.0
-    if kernel == CUBIC_SPLINE:
-        if q < 1.0:
-            return 1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q
-        t = 2.0 - q
-        return 0.25 * t * t * t, -0.75 * t * t
-    s = 1.0 - 0.5 * q
-    if dim == 1:
-        s2 = s * s
-        return s2 * s * (1.5 * q + 1.0), -1.5 * s2 * (1.5 * q + 1.0) + 1.5 * s2 * s
-    s3 = s * s * s
-    return s3 * s * (2.0 * q + 1.0), -2.0 * s3 * (2.0 * q + 1.0) + 2.0 * s3 * s
-
-
-@njit(cache=True, inline="always")
 def kernel_w(kernel, dim, r, l):
     """W(r, l) (1/m^d)."""
     inv = 1.0 / l

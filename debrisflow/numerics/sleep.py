@@ -111,7 +111,7 @@ def update(moving: list, rest: list, asleep: list, pos: list, rad: list, travel:
         qr = np.concatenate([r[c] for r, c in zip(rad, cand)])
         near = np.zeros(qp.shape[0], dtype=bool)
         # two rings from a moving particle; one from one at rest but not held firmly (or not for long)
-        for sel, f in (([m for m in moving], 2.0), ([~q & ~a & ~m for q, a, m in zip(quiet, asleep, moving)], 1.0)):
+        for sel, f in ((moving, 2.0), ([~q & ~a & ~m for q, a, m in zip(quiet, asleep, moving)], 1.0)):
             if not any(x.any() for x in sel):
                 continue
             sp = np.vstack([p[x] for p, x in zip(pos, sel)])
