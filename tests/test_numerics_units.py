@@ -16,9 +16,9 @@ from debrisflow.config.schema import Case
 from debrisflow.engine import Engine
 from debrisflow.numerics import sph
 from debrisflow.numerics.kernels import (CUBIC_SPLINE, SUPPORT, WENDLAND_C2, kernel_all, kernel_w,
-                                         lattice_volume_factor)
+                                         lattice_volume_factor, sum_shapes, sum_shapes2)
 from debrisflow.numerics.local_step import local_solve
-from debrisflow.numerics.neighbours import build_grid, grid_frame, neighbour_list
+from debrisflow.numerics.neighbours import SUB, build_grid, grid_frame, neighbour_list
 from debrisflow.setup import lower
 
 KERNELS = [("cubic_spline", CUBIC_SPLINE), ("wendland_c2", WENDLAND_C2)]
@@ -73,6 +73,30 @@ def test_kernel_derivatives_match_finite_differences(name, k, dim):
     assert kernel_w(k, dim, SUPPORT * l, l) == 0.0
     assert kernel_all(k, dim, 3.0 * l, l) == (0.0, 0.0, 0.0)
     assert kernel_all(k, dim, 0.0, l)[1] == 0.0
+
+
+@pytest.mark.parametrize("name, k", KERNELS)
+@pytest.mark.parametrize("dim", [1, 2])
+def test_second_l_derivative_matches_finite_differences(name, k, dim):
+    """sum_shapes2's third shape gives d^2W/dl^2 = sigma_d / l^(d+2) g2: against
+    central differences of dW/dl (step 1e-6 l) at q = 0.05 ... 1.95 off the
+    joint, within 1e-6 of the largest |value| (measured <= 1.8e-10); its first
+    two shapes equal sum_shapes' to round-off; all three are 0 from q = 2 on."""
+    l = 0.8
+    e = 1e-6 * l
+    sig = (2.0 / 3.0 if dim == 1 else 10.0 / (7.0 * math.pi)) if k == CUBIC_SPLINE else (
+        5.0 / 8.0 if dim == 1 else 7.0 / (4.0 * math.pi))
+    qs = np.concatenate([np.linspace(0.05, 0.95, 10), np.linspace(1.05, 1.95, 10)])
+    an, num = [], []
+    for q in qs:
+        f, g, g2 = sum_shapes2(k, dim, q)
+        f0, g0 = sum_shapes(k, dim, q)
+        assert f == pytest.approx(f0, rel=1e-13, abs=1e-15) and g == pytest.approx(g0, rel=1e-12, abs=1e-14)
+        an.append(sig / l ** (dim + 2) * g2)
+        num.append((kernel_all(k, dim, q * l, l + e)[2] - kernel_all(k, dim, q * l, l - e)[2]) / (2 * e))
+    an, num = np.array(an), np.array(num)
+    assert np.abs(an - num).max() <= 1e-6 * np.abs(an).max()
+    assert sum_shapes2(k, dim, 2.0) == (0.0, 0.0, 0.0) and sum_shapes2(k, dim, 3.5) == (0.0, 0.0, 0.0)
 
 
 def _lattice_sum(k, dim, l, n):
@@ -165,6 +189,24 @@ def test_neighbour_list_equals_brute_force_other_set(dim):
     assert _listed(offs, nbr, nq) == _brute(qpos, qrad, nq, spos, srad)
 
 
+def test_bulk_of_equal_radii_sits_on_one_level():
+    """A lattice whose radii are equal up to round-off (1e-12 relative, as the
+    l of a bulk at rest after a few Newton solves): every particle on level 0,
+    where the median rule sent half of them to level 1 (2.5 times the
+    candidates per scan); the list still equals brute force."""
+    rng = np.random.default_rng(5)
+    g1 = np.arange(40) * 0.1
+    gx, gy = np.meshgrid(g1, g1)
+    pos = np.column_stack([gx.ravel(), gy.ravel()])
+    rad = 0.44 * (1.0 + 1e-12 * rng.standard_normal(pos.shape[0]))
+    x0, y0, cell, nx, ny = grid_frame([pos], [rad])
+    assert SUB * cell >= rad.max()
+    g = build_grid(pos, rad, x0, y0, cell, nx, ny)
+    assert g.start[g.base[1]] == pos.shape[0]  # all of them binned in level 0's cells
+    offs, nbr = neighbour_list(pos, rad, pos.shape[0], pos, g)
+    assert _listed(offs, nbr, pos.shape[0]) == _brute(pos, rad, pos.shape[0], pos, rad)
+
+
 # ------------------------------------------------------ summation heights
 @pytest.mark.parametrize("name, k, eta", [("cubic_spline", CUBIC_SPLINE, 1.2), ("wendland_c2", WENDLAND_C2, 1.5),
                                           ("cubic_spline", CUBIC_SPLINE, 1.0)])
@@ -209,6 +251,41 @@ def test_summation_heights_on_calibrated_lattice(name, k, eta, dim):
     assert np.abs(h[bulk] / h0 - 1.0).max() < 1e-10
     assert np.allclose(l[bulk], eta * c ** (1.0 / dim) * dx, rtol=1e-10)
     assert np.all(om[bulk] > 0.0)
+
+
+@pytest.mark.parametrize("start", [1e-6, 3e-5, 1e-2])
+def test_newton_heights_taylor_step_consistent(start):
+    """A jittered 2D lattice (Wendland C2, eta 2, as the 2D default), Newton
+    started from l off by ``start`` relative: a last step of at most
+    sqrt(tol) = 1e-4 l is taken without a new sum, h carried by Taylor.
+    Returned h equals the direct sum at the returned l to 1e-11 relative
+    (measured <= 2.5e-14), l solves l = eta (V/h)^(1/d) to 1e-8 (measured <=
+    1.5e-9, at a start 3e-5 off) and agrees with a solve at tol 1e-14 to 1e-8
+    (measured 1.7e-9); Omega to 1e-7 (measured 1e-9)."""
+    rng = np.random.default_rng(3)
+    dx, eta, n1 = 0.1, 2.0, 30
+    g1 = (np.arange(n1) + 0.5) * dx
+    gx, gy = np.meshgrid(g1, g1)
+    pos = np.column_stack([gx.ravel(), gy.ravel()]) + rng.uniform(-0.2, 0.2, (n1 * n1, 2)) * dx
+    n = pos.shape[0]
+    V = np.full(n, 0.5 * dx * dx)
+    l_true = np.full(n, eta * dx * math.sqrt(0.5))
+    rad = SUPPORT * 4.0 * l_true  # room for the edges' larger l
+    g = build_grid(pos, rad, *grid_frame([pos], [rad]))
+    offs, nbr = neighbour_list(pos, rad, n, pos, g)
+    ref_l = l_true.copy()
+    ref_h, ref_om = np.empty(n), np.empty(n)
+    args = (np.full(n, 1e3), rad / SUPPORT, n, offs, nbr, WENDLAND_C2, 2, eta)
+    sph.summation_heights(pos, V, ref_l, *args, 1e-14, 60, True, ref_h, ref_om, np.zeros(n, dtype=np.int64))
+    l = ref_l * (1.0 + start * rng.choice([-1.0, 1.0], n))
+    h, om = np.empty(n), np.empty(n)
+    assert sph.summation_heights(pos, V, l, *args, 1e-8, 30, True, h, om, np.zeros(n, dtype=np.int64)) == 0
+    direct = np.array([sum(V[j] * kernel_w(WENDLAND_C2, 2, float(np.hypot(*(pos[i] - pos[j]))), l[i])
+                           for j in nbr[offs[i]:offs[i + 1]]) for i in range(n)])
+    assert np.abs(h / direct - 1.0).max() < 1e-11
+    assert np.abs(l / (eta * np.sqrt(V / h)) - 1.0).max() < 1e-8
+    assert np.abs(l / ref_l - 1.0).max() < 1e-8
+    assert np.abs(om - ref_om).max() < 1e-7
 
 
 # --------------------------------------------------------- local implicit step

@@ -64,14 +64,14 @@ def grad_shape(kernel, dim, q):
     """f'(q) / q, finite at q = 0 and 0 for q >= 2, in closed form (no division
     for Wendland C2): F = (dW/dr)/r = sigma_d / l^(d+2) * f'(q) / q, the same
     F as :func:`kernel_all` with a precomputed scale per particle."""
-    if q >= 2.0:
-        return 0.0
     if kernel == CUBIC_SPLINE:
+        if q >= 2.0:
+            return 0.0
         if q < 1.0:
             return -3.0 + 2.25 * q
         t = 2.0 - q
         return -0.75 * t * t / q
-    s = 1.0 - 0.5 * q
+    s = max(1.0 - 0.5 * q, 0.0)  # Wendland: zero beyond the support without a branch
     if dim == 1:
         return -3.0 * s * s
     return -5.0 * s * s * s
@@ -88,20 +88,53 @@ def sum_shapes(kernel, dim, q):
     """(f(q), d f(q) + q f'(q)) for the summation height and its l-derivative:
     W = sigma_d / l^d f and dW/dl = -sigma_d / l^(d+1) (d f + q f'), so a sum
     over neighbours at one l needs these shapes only (the scale once)."""
-    if q >= 2.0:
-        return 0.0, 0.0
     if kernel == CUBIC_SPLINE:
+        if q >= 2.0:
+            return 0.0, 0.0
         if q < 1.0:
             f = 1.0 - 1.5 * q * q + 0.75 * q * q * q
             return f, dim * f + q * q * (-3.0 + 2.25 * q)
         t = 2.0 - q
         return 0.25 * t * t * t, dim * 0.25 * t * t * t - 0.75 * q * t * t
-    s = 1.0 - 0.5 * q
+    s = max(1.0 - 0.5 * q, 0.0)  # Wendland: zero beyond the support without a branch
     if dim == 1:
         s2 = s * s
         return s2 * s * (1.5 * q + 1.0), s2 * (s * (1.5 * q + 1.0) - 3.0 * q * q)
     s3 = s * s * s
     return s3 * s * (2.0 * q + 1.0), s3 * (2.0 + 3.0 * q - 7.0 * q * q)
+
+
+@njit(cache=True, inline="always")
+def sum_shapes2(kernel, dim, q):
+    """(f, d f + q f', d (d + 1) f + 2 (d + 1) q f' + q^2 f''): the shapes of
+    :func:`sum_shapes` and of the second l-derivative,
+    d^2W/dl^2 = sigma_d / l^(d+2) (d (d + 1) f + 2 (d + 1) q f' + q^2 f''),
+    for a Newton step whose sums are carried to the new l by Taylor
+    (sph._height_row)."""
+    if kernel == CUBIC_SPLINE:
+        if q >= 2.0:
+            return 0.0, 0.0, 0.0
+        if q < 1.0:
+            f = 1.0 - 1.5 * q * q + 0.75 * q * q * q
+            f1 = q * (-3.0 + 2.25 * q)
+            f2 = -3.0 + 4.5 * q
+        else:
+            t = 2.0 - q
+            f = 0.25 * t * t * t
+            f1 = -0.75 * t * t
+            f2 = 1.5 * t
+    elif dim == 1:
+        s = max(1.0 - 0.5 * q, 0.0)
+        f = s * s * s * (1.5 * q + 1.0)
+        f1 = -3.0 * q * s * s
+        f2 = 3.0 * s * (1.5 * q - 1.0)
+    else:  # expanded: f = s^4 (2 q + 1), f' = -5 q s^3, f'' = s^2 (10 q - 5)
+        s = max(1.0 - 0.5 * q, 0.0)
+        s2 = s * s
+        return (s2 * s2 * (2.0 * q + 1.0), s2 * s * (2.0 + q * (3.0 - 7.0 * q)),
+                s2 * (6.0 + q * (6.0 + q * (-45.5 + 28.0 * q))))
+    qf1 = q * f1
+    return f, dim * f + qf1, dim * (dim + 1) * f + 2 * (dim + 1) * qf1 + q * q * f2
 
 
 def lattice_volume_factor(kernel_name: str, dim: int, eta: float) -> float:

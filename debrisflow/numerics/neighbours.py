@@ -39,12 +39,48 @@ class Grid:
         self.xyr = xyr  # x, y, rad of the sources in cell order (the scans read them contiguously)
 
 
+BASE_QUANTILES = (0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 1.0)
+COST_SAMPLE = 4096
+
+
+def _base_cell(rad):
+    """Base cell side: rad_q (1 + 1e-6) / SUB for the quantile q of the radii
+    that minimises the candidates a scan visits. A query i visits, on each
+    level k, (2 max(SUB, ceil(rad_i / c_k)) + 1)^2 cells of side c_k holding
+    that level's share of the sources. With the median radius as the base
+    (the rule until 2026-12-16) every particle a hair above the median went
+    to level 1, and in a bulk of nearly equal radii that is half of them:
+    2.5 times the candidates of one level. Evaluated on a strided sample of
+    at most COST_SAMPLE radii."""
+    r = np.sort(rad[:: max(1, rad.size // COST_SAMPLE)])
+    best, cell = np.inf, 0.0
+    for q in BASE_QUANTILES:
+        c0 = float(r[min(int(q * (r.size - 1) + 0.5), r.size - 1)]) * (1.0 + 1e-6) / SUB
+        lev = np.zeros(r.size, dtype=np.int64)
+        ck = c0
+        while True:  # the binning of _bin: the smallest level whose cells hold rad / SUB
+            up = r > SUB * ck
+            if not up.any() or lev.max() >= MAX_LEVELS - 1:
+                break
+            lev += up
+            ck *= 2.0
+        share = np.bincount(lev) / r.size
+        cost = 0.0
+        for k in np.nonzero(share)[0]:
+            ck = c0 * 2.0**k
+            reach = np.maximum(SUB, np.ceil(r / ck))
+            cost += share[k] * float((((2.0 * reach + 1.0) * ck) ** 2).mean())
+        if cost < best:
+            best, cell = cost, c0
+    return cell
+
+
 def grid_frame(pos_list, rad_list, max_cells=50_000_000):
     """Common origin, base cell and level sizes for several point sets.
 
-    The base cell is the median search radius, so that the bulk sits on level 0."""
+    The base cell is chosen by :func:`_base_cell` so that the bulk sits on level 0."""
     allr = np.concatenate([r for r in rad_list if r.size]) if any(r.size for r in rad_list) else np.ones(1)
-    cell = float(np.median(allr)) / SUB
+    cell = _base_cell(allr)
     rmax = float(allr.max()) / SUB
     nlev = 1
     while cell * 2 ** (nlev - 1) < rmax and nlev < MAX_LEVELS:

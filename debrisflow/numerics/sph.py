@@ -36,57 +36,72 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernels import grad_scale, grad_shape, kernel_all, kernel_w, sum_shapes, w_scale
+from .kernels import grad_scale, grad_shape, kernel_all, kernel_w, sum_shapes2, w_scale
 
 @njit(cache=True, inline="always")
 def _own_sums(i, li, pos, V, offs, nbr, kernel, dim):
-    """(sum_J V_J W(r_IJ, l_I), sum_J V_J dW/dl(r_IJ, l_I)) for particle i at l_I = li
-    (the kernel's shapes summed, its scales applied once: kernels.sum_shapes)."""
+    """(h, dh/dl, d^2h/dl^2) of particle i at l_I = li, h = sum_J V_J W(r_IJ, l_I)
+    (the kernel's shapes summed, its scales applied once: kernels.sum_shapes2)."""
     xi = pos[i, 0]
     yi = pos[i, 1]
     inv = 1.0 / li
     hs = 0.0
-    dsum = 0.0
+    d1 = 0.0
+    d2 = 0.0
     for m in range(offs[i], offs[i + 1]):
         j = nbr[m]
         dx = xi - pos[j, 0]
         dy = yi - pos[j, 1]
-        f, g = sum_shapes(kernel, dim, math.sqrt(dx * dx + dy * dy) * inv)
+        f, g, g2 = sum_shapes2(kernel, dim, math.sqrt(dx * dx + dy * dy) * inv)
         hs += V[j] * f
-        dsum += V[j] * g
+        d1 += V[j] * g
+        d2 += V[j] * g2
     sig = w_scale(kernel, dim, li)
-    return sig * hs, -sig * inv * dsum
+    return sig * hs, -sig * inv * d1, sig * inv * inv * d2
 
 
 @njit(cache=True, inline="always")
 def _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h, h_out, om_out, bad):
     """Newton on l for particle i (see summation_heights); writes l[i], h_out[i],
-    om_out[i] and bad[i] (1 if it needed more than its list covers)."""
+    om_out[i] and bad[i] (1 if it needed more than its list covers).
+
+    A Newton step s small enough, |s| <= sqrt(tol) l, is taken without a
+    new sum: h and dh/dl at l + s follow from the sums at l by Taylor (to
+    s^3 and s^2, i.e. within tol^1.5 and tol relative), and l + s solves
+    the height equation to the Newton error ~ s^2 ~ tol. Started from the
+    last evaluation's l (within 1e-4 for most particles in a stage of a
+    step at CFL 1), most solves take one sum instead of two."""
     li = l[i]
     target = V[i] * eta**dim
     cap = min(l_cap[i], l_list[i])
+    taylor = math.sqrt(tol)
     converged = False
     hs = 0.0
-    dsum = 0.0
+    d1 = 0.0
+    d2 = 0.0
     for it in range(maxit):
-        hs, dsum = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
+        hs, d1, d2 = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
         f = hs - target / li**dim
-        fp = dsum + dim * target / li ** (dim + 1)
+        fp = d1 + dim * target / li ** (dim + 1)
         lnew = li - f / fp if fp > 0.0 else eta * (V[i] / hs) ** (1.0 / dim)
         if lnew < 0.5 * li or lnew > 2.0 * li:
             lnew = eta * (V[i] / hs) ** (1.0 / dim)
         lnew = min(lnew, cap)
-        if abs(lnew - li) <= tol * li:
+        step = lnew - li
+        if abs(step) <= taylor * li:
+            hs += step * (d1 + 0.5 * step * d2)
+            d1 += step * d2
+            li = lnew
             converged = True
             break
         li = lnew
     if not converged:
-        hs, dsum = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
+        hs, d1, d2 = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
     l[i] = li
     h_out[i] = hs
     om = 1.0
     if grad_h and li < cap:
-        om = max(1.0 + li / (dim * hs) * dsum, 0.2)
+        om = max(1.0 + li / (dim * hs) * d1, 0.2)
     om_out[i] = om
     bad[i] = 1 if (li >= l_list[i] and l_cap[i] > l_list[i]) else 0
 
@@ -97,7 +112,8 @@ def summation_heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, e
     """Newton solve of h_I = sum_J V_J W(r_IJ, l_I) with l_I = eta (V_I/h_I)^(1/d).
 
     Updates l (in place, rows < nreal), writes h_out and om_out (grad-h factor);
-    h and l are returned consistent (the sums are those at the returned l).
+    h and l are returned consistent (h is the sum at the returned l, to tol^1.5
+    relative where the last Newton step was carried by Taylor).
     ``l_cap`` is the largest l allowed (thin fronts), ``l_list`` the largest the
     neighbour list covers. ``bad`` (int64, nreal) flags the particles that
     needed more than ``l_list`` (the caller extends their lists and calls
@@ -294,20 +310,20 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
             dy = yi - pk[j, 1]
             r2 = dx * dx + dy * dy
             r = math.sqrt(r2)
+            # no branch on the support or on approach (both unpredictable in a
+            # disordered flow): F = 0 beyond the support, Pi = 0 for receding pairs
             Fi = scale_i * grad_shape(kernel, dim, r * inv_li)
             Fj = pk[j, 6] * grad_shape(kernel, dim, r * pk[j, 5])
-            if Fi == 0.0 and Fj == 0.0:
-                continue
             coef = pi_ * Fi + pk[j, 7] * Fj
             if visc:
-                vr = (vxi - pk[j, 2]) * dx + (vyi - pk[j, 3]) * dy
-                if vr < 0.0:
-                    lb = 0.5 * (li + pk[j, 4])
-                    mu = lb * vr / (r2 + eps2 * lb * lb)
-                    hb = 0.5 * (hi + pk[j, 9])
-                    cb = 0.5 * (ci + pk[j, 10])
-                    Pi = (-alpha * cb * mu + beta * mu * mu) / hb
-                    coef += Pi * 0.5 * (Fi + Fj)
+                vr = min((vxi - pk[j, 2]) * dx + (vyi - pk[j, 3]) * dy, 0.0)
+                lb = 0.5 * (li + pk[j, 4])
+                den = r2 + eps2 * lb * lb
+                hb = 0.5 * (hi + pk[j, 9])
+                cb = 0.5 * (ci + pk[j, 10])
+                # Pi = (-alpha cb mu + beta mu^2) / hb with mu = lb vr / den, one division
+                Pi = lb * vr * (beta * lb * vr - alpha * cb * den) / (den * den * hb)
+                coef += Pi * 0.5 * (Fi + Fj)
             vj = pk[j, 8]
             ax -= vj * coef * dx
             ay -= vj * coef * dy
