@@ -103,6 +103,7 @@ class PhaseEval:
     geo: Optional["Geometry"] = None  # the bed under the real particles
     rate: Optional[np.ndarray] = None  # drag relaxation rate (1/s), explicit source terms only
     v_sm: Optional[np.ndarray] = None  # own velocity interpolated at the particles (the drag's slip), with drag
+    hdot: Optional[np.ndarray] = None  # dh/dt along the motion (m/s): the next stage's first guess of l
 
 
 @dataclass
@@ -329,15 +330,16 @@ class Engine:
             kappa_g = g_n * kappa if self.two else np.zeros(e.n)
             par = e.parent
             offs, nbr = e.own
+            e.hdot = np.empty(e.n)
             if self.vertical:
                 eta = e.h + np.nan_to_num(e.geo.z)
                 sph.surface_gradient_rhs(e.pos, e.vel, e.V, e.h_all, e.l_all, self._ext(eta, par),
                                          self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim, s.alpha, s.beta,
-                                         s.g, e.acc)
+                                         s.g, e.acc, e.hdot)
                 continue
             sph.momentum_rhs(e.pos, e.vel, e.V, e.h_all, e.l_all, self._ext(e.om, par),
                              self._ext(p, par), self._ext(e.c, par), e.n, offs, nbr, s.kernel, s.dim,
-                             s.alpha, s.beta, kappa_g, grad[k], e.geo.gt, self.metric, e.geo.ginv, e.acc)
+                             s.alpha, s.beta, kappa_g, grad[k], e.geo.gt, self.metric, e.geo.ginv, e.acc, e.hdot)
             if self.explicit:
                 e.rate = np.empty(e.n)
                 explicit_sources(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, vel[k],
@@ -463,20 +465,24 @@ class Engine:
         clk.start()
         kx = {k: [self.vel[k]] for k in self.names}
         kv = {k: [ev1[k].acc] for k in self.names}  # each evaluation allocates its own acc
+        kl = {k: [self._l_rate(ev1[k], k)] for k in self.names}
         for st in range(1, ns):
             ps, vs = {}, {}
             for k in self.names:
                 ps[k] = self.pos[k] + dt * sum(a[st, j] * kx[k][j] for j in range(st) if a[st, j] != 0.0)
                 vs[k] = self.vel[k] + dt * sum(a[st, j] * kv[k][j] for j in range(st) if a[st, j] != 0.0)
+                self._guess_l(k, ev1[k].l, dt, [a[st, j] for j in range(st)], kl[k])
             clk.lap("integration")
             evs = self.evaluate(ps, vs, step_start=False)
             for k in self.names:
                 kx[k].append(vs[k])
                 kv[k].append(evs[k].acc)
+                kl[k].append(self._l_rate(evs[k], k))
         pos_new, vel_new = {}, {}
         for k in self.names:
             pos_new[k] = self.pos[k] + dt * sum(b[j] * kx[k][j] for j in range(ns))
             vel_new[k] = self.vel[k] + dt * sum(b[j] * kv[k][j] for j in range(ns))
+            self._guess_l(k, ev1[k].l, dt, b, kl[k])
         clk.lap("integration")
         if self.local:
             vel_star = vel_new
@@ -511,6 +517,24 @@ class Engine:
             self.slept += sum(int(self.asleep[k].sum()) for k in self._awake)
             self._sleep_update(at_rest, dt)
         clk.lap("integration")
+
+    def _l_rate(self, e, k):
+        """dl/dt = -(l / (d h)) dh/dt of phase k's real particles at evaluation e
+        (from l = eta (V/h)^(1/d)); 0 for sleepers (their l is kept)."""
+        rate = -e.l / (self.s.dim * e.h) * e.hdot
+        if k in self._awake:
+            rate[self.asleep[k]] = 0.0
+        return rate
+
+    def _guess_l(self, k, l0, dt, coef, rates):
+        """First guess of the next Newton solve of l: l0 + dt sum_j coef_j
+        rate_j, as the Runge-Kutta stage (or the step, with the weights b)
+        moves the positions. From the previous evaluation's l the solves of a
+        disordered 2D flow took 1.7 sums on average, from this guess 1.0-1.1
+        (benchmarks/results/throughput.md). Kept within 0.8-1.25 of l0 and
+        the cap; only a guess (the Newton solve sets l)."""
+        guess = l0 + dt * sum(c * r for c, r in zip(coef, rates) if c != 0.0)
+        self.l[k] = np.minimum(np.clip(guess, 0.8 * l0, 1.25 * l0), self.l_cap[k])
 
     SLEEP_LOAD = 0.9  # a particle at rest counts towards sleeping only if friction holds it with this load at most
     SLEEP_REACH = 4.0  # wake/sleep distances add this times dt |v| of the moving particle (twice 2 steps' travel)

@@ -259,7 +259,7 @@ def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr,
 
 @njit(cache=True, parallel=True)
 def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
-                 alpha, beta, kappa_g, grad_other, g_t, metric, ginv, acc):
+                 alpha, beta, kappa_g, grad_other, g_t, metric, ginv, acc, hdot):
     """Acceleration of the real particles of one phase (m/s^2), see the module doc.
 
     p: partial pressure per unit phase density (m^3/s^2), c: wave speed (m/s),
@@ -270,6 +270,10 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
     to horizontal accelerations by the inverse metric G^-1 = I - cos^2 grad Z
     grad Z^T (``ginv`` N x 3: the xx, xy, yy entries) before g_t is added
     (engine.py, "Terrain").
+
+    Also writes ``hdot``, the rate of the summation height along the motion,
+    dh_I/dt = (1/Omega_I) sum_J V_J (v_I - v_J) . gradW(r_IJ, l_I) (m/s): the
+    engine's first guess of l at the next stage (engine.Engine.advance).
     """
     eps2 = 0.01
     nall = pos.shape[0]
@@ -302,6 +306,7 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
         ci = pk[i, 10]
         ax = 0.0
         ay = 0.0
+        hd = 0.0
         for m in range(offs[i], offs[i + 1]):
             j = nbr[m]
             if j == i:
@@ -315,8 +320,11 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
             Fi = scale_i * grad_shape(kernel, dim, r * inv_li)
             Fj = pk[j, 6] * grad_shape(kernel, dim, r * pk[j, 5])
             coef = pi_ * Fi + pk[j, 7] * Fj
+            vr_all = (vxi - pk[j, 2]) * dx + (vyi - pk[j, 3]) * dy
+            vj = pk[j, 8]
+            hd += vj * Fi * vr_all
             if visc:
-                vr = min((vxi - pk[j, 2]) * dx + (vyi - pk[j, 3]) * dy, 0.0)
+                vr = min(vr_all, 0.0)
                 lb = 0.5 * (li + pk[j, 4])
                 den = r2 + eps2 * lb * lb
                 hb = 0.5 * (hi + pk[j, 9])
@@ -324,9 +332,9 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
                 # Pi = (-alpha cb mu + beta mu^2) / hb with mu = lb vr / den, one division
                 Pi = lb * vr * (beta * lb * vr - alpha * cb * den) / (den * den * hb)
                 coef += Pi * 0.5 * (Fi + Fj)
-            vj = pk[j, 8]
             ax -= vj * coef * dx
             ay -= vj * coef * dy
+        hdot[i] = hd / om[i]
         ax -= kappa_g[i] * grad_other[i, 0]
         ay -= kappa_g[i] * grad_other[i, 1]
         if metric:
@@ -351,7 +359,7 @@ def cfl_dt(l, c, vel, nreal, cfl):
 
 
 @njit(cache=True, parallel=True)
-def surface_gradient_rhs(pos, vel, V, h, l, eta, c, nreal, offs, nbr, kernel, dim, alpha, beta, g, acc):
+def surface_gradient_rhs(pos, vel, V, h, l, eta, c, nreal, offs, nbr, kernel, dim, alpha, beta, g, acc, hdot):
     """Acceleration of a fluid alone under the vertical (Saint-Venant) pressure,
     in a well-balanced difference form (m/s^2):
 
@@ -365,7 +373,8 @@ def surface_gradient_rhs(pos, vel, V, h, l, eta, c, nreal, offs, nbr, kernel, di
     over any bed (eta uniform) feels no force at all, whatever the particle
     arrangement. Not pairwise antisymmetric, so momentum is kept only to the
     discretisation error (bed_normal, the default, is conservative).
-    Monaghan's viscosity as in :func:`momentum_rhs`.
+    Monaghan's viscosity as in :func:`momentum_rhs`; ``hdot`` as there, with
+    the kernel at the mean l (a first guess only).
     """
     eps2 = 0.01
     for i in prange(nreal):
@@ -381,6 +390,7 @@ def surface_gradient_rhs(pos, vel, V, h, l, eta, c, nreal, offs, nbr, kernel, di
         byy = 0.0
         vx_ = 0.0
         vy_ = 0.0
+        hd = 0.0
         for m in range(offs[i], offs[i + 1]):
             j = nbr[m]
             if j == i:
@@ -399,8 +409,9 @@ def surface_gradient_rhs(pos, vel, V, h, l, eta, c, nreal, offs, nbr, kernel, di
             bxx -= vh * F * dx * dx
             bxy -= vh * F * dx * dy
             byy -= vh * F * dy * dy
+            vr = (vxi - vel[j, 0]) * dx + (vyi - vel[j, 1]) * dy
+            hd += V[j] * F * vr
             if alpha > 0.0 or beta > 0.0:
-                vr = (vxi - vel[j, 0]) * dx + (vyi - vel[j, 1]) * dy
                 if vr < 0.0:
                     mu = lb * vr / (r * r + eps2 * lb * lb)
                     hb = 0.5 * (h[i] + h[j])
@@ -419,3 +430,4 @@ def surface_gradient_rhs(pos, vel, V, h, l, eta, c, nreal, offs, nbr, kernel, di
                 gx = ex
         acc[i, 0] = -g * gx + vx_
         acc[i, 1] = -g * gy + vy_
+        hdot[i] = hd
