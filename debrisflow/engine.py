@@ -40,7 +40,7 @@ from .numerics import sleep, sph
 from .numerics.integrators import REAL_AXIS_LIMIT, tableau
 from .numerics.kernels import SUPPORT
 from .numerics.local_step import explicit_sources, local_update
-from .numerics.neighbours import build_grid, grid_frame, neighbour_list, splice_rows
+from .numerics.neighbours import build_grid, grid_frame, neighbour_list, splice_rows, transpose
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
@@ -292,6 +292,8 @@ class Engine:
                 aw = self._awake.get(k)
                 if moved is not None:
                     offs, nbr = self._lists["cross"][k]
+                elif k == "fluid" and not ghosts and not self._awake:  # the solid's cross list, seen from the fluid
+                    offs, nbr = transpose(*b.cross, a.n)
                 else:
                     offs, nbr = self._neighbours(("cross", k), a.pos, rads[k], a.n, b.pos, grids[o], aw)
                 clk.lap("neighbours")
@@ -302,11 +304,11 @@ class Engine:
                     sl = self.asleep[k]
                     a.h_oth[sl] = self._cache[k][2][sl]
                     grad[k][sl] = self._cache[k][3][sl]
-                if (step_start and self.local) or self.explicit:
-                    sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, offs, nbr,
-                                        s.kernel, s.dim, a.v_oth)
+                if self.explicit:  # the sources of every stage (the local step interpolates its own)
+                    sph.interp_velocity(a.pos, a.l_all, a.n, b.pos, b.V, b.h_all, b.l_all, b.vel, b.vel, offs, nbr,
+                                        s.kernel, s.dim, a.v_oth, np.empty_like(a.v_oth))
                     if self.drag:
-                        a.v_sm = self._own_smoothed(a, a.vel)
+                        a.v_sm = self._own_smoothed(a, a.vel, a.vel)[0]
             clk.lap("interpolation")
         if moved is None and not ghosts:  # kept for the next evaluations while they move little
             self._lists = {"pos": {k: pos[k].copy() for k in self.names}, "rads": rads,
@@ -565,17 +567,17 @@ class Engine:
         out = {}
         for k in self.names:
             e = ev1[k]
-            v_oth_n = e.v_oth
-            v_oth_s = np.zeros_like(e.v_oth)
+            v_oth_n = v_oth_s = e.v_oth  # zeros with one phase
             sm_n = sm_s = self.vel[k]  # without drag the slip is not used
-            if self.two:
+            if self.two:  # the other phase at n and after the explicit part, one pass with the weights of both
                 o = "fluid" if k == "solid" else "solid"
                 b = ev1[o]
                 offs, nbr = e.cross[0], e.cross[1]
-                sph.interp_velocity(e.pos, e.l_all, e.n, b.pos, b.V, b.h_all, b.l_all, self._with_ghosts(b, vel_star[o]),
-                                    offs, nbr, s.kernel, s.dim, v_oth_s)
+                v_oth_n, v_oth_s = np.empty_like(e.v_oth), np.empty_like(e.v_oth)
+                sph.interp_velocity(e.pos, e.l_all, e.n, b.pos, b.V, b.h_all, b.l_all, b.vel,
+                                    self._with_ghosts(b, vel_star[o]), offs, nbr, s.kernel, s.dim, v_oth_n, v_oth_s)
                 if self.drag:
-                    sm_n, sm_s = e.v_sm, self._own_smoothed(e, self._with_ghosts(e, vel_star[k]))
+                    sm_n, sm_s = self._own_smoothed(e, e.vel, self._with_ghosts(e, vel_star[k]))
             res = np.empty_like(vel_star[k])
             self.load[k] = np.empty(e.n)
             local_update(k == "solid", e.n, e.h, e.h_oth, e.geo.gn, vel_star[k], sm_n, sm_s, v_oth_n, v_oth_s,
@@ -600,16 +602,16 @@ class Engine:
         """Velocities of a phase's real particles extended to its ghost rows."""
         return np.vstack([v, mirror_velocity(v, e.vmap, e.parent)]) if e.parent.size else v
 
-    def _own_smoothed(self, e, v_all):
-        """A phase's velocity field ``v_all`` (rows as e.pos) interpolated at its
+    def _own_smoothed(self, e, v_all, v_all2):
+        """Two velocity fields of a phase (rows as e.pos) interpolated at its
         own particles by the linear fit that interpolates the other phase
         (sph.interp_velocity): the drag's slip is the difference of the two
         fits (numerics/local_step.py, local_update)."""
-        out = np.empty((e.n, 2))
+        out, out2 = np.empty((e.n, 2)), np.empty((e.n, 2))
         offs, nbr = e.own
-        sph.interp_velocity(e.pos, e.l_all, e.n, e.pos, e.V, e.h_all, e.l_all, v_all, offs, nbr, self.s.kernel,
-                            self.s.dim, out)
-        return out
+        sph.interp_velocity(e.pos, e.l_all, e.n, e.pos, e.V, e.h_all, e.l_all, v_all, v_all2, offs, nbr,
+                            self.s.kernel, self.s.dim, out, out2)
+        return out, out2
 
     def split_stretched(self, ev) -> Dict[str, int]:
         """Split the particles stretched beyond setup.split_area (numerics/splitting.py)

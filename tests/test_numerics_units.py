@@ -508,3 +508,20 @@ def test_kept_neighbour_lists_give_the_fresh_evaluation():
             assert np.abs(a - b).max() <= 1e-11 * max(np.abs(b).max(), 1.0), (k, name)
     far = {k: eng.pos[k] + 0.3 * eng.l[k][:, None] * rng.uniform(-1.0, 1.0, eng.pos[k].shape) for k in eng.names}
     assert eng._reusable(far) is None
+
+
+def test_cross_list_transpose_equals_the_scan():
+    """The fluid's cross list as the transpose of the solid's (engine.py, no
+    ghosts): the same pairs as a scan from the fluid's side, row by row."""
+    from debrisflow.numerics.neighbours import transpose
+    rng = np.random.default_rng(21)
+    spos, srad = _random_set(rng, 900, 2)
+    fpos, frad = _random_set(rng, 1100, 2, spread=8.0)
+    frame = grid_frame([spos, fpos], [srad, frad])
+    gs, gf = build_grid(spos, srad, *frame), build_grid(fpos, frad, *frame)
+    o_s, n_s = neighbour_list(spos, srad, spos.shape[0], fpos, gf)
+    o_f, n_f = neighbour_list(fpos, frad, fpos.shape[0], spos, gs)
+    o_t, n_t = transpose(o_s, n_s, fpos.shape[0])
+    assert np.array_equal(o_t, o_f)
+    assert _listed(o_t, n_t, fpos.shape[0]) == _listed(o_f, n_f, fpos.shape[0])
+    assert all(np.all(np.diff(n_t[o_t[i]:o_t[i + 1]]) > 0) for i in range(fpos.shape[0]))

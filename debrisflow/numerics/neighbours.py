@@ -270,3 +270,25 @@ def splice_rows(offs, nbr, rows, sub_offs, sub_nbr):
                 out[p] = nbr[m]
                 p += 1
     return new_offs, out
+
+
+@njit(cache=True)
+def transpose(offs, nbr, ncols):
+    """The CSR list of the sources' view: row j of the result lists the query
+    points i with j in row i of (offs, nbr), in ascending i. Since the search
+    keeps a pair by max(rad_i, rad_j), symmetric in the two sets, the other
+    phase's cross list is the transpose of this phase's (engine.py), a
+    counting sort instead of a second scan."""
+    cnt = np.zeros(ncols + 1, dtype=np.int64)
+    for m in range(nbr.shape[0]):
+        cnt[nbr[m] + 1] += 1
+    for j in range(ncols):
+        cnt[j + 1] += cnt[j]
+    fill = cnt[:-1].copy()
+    out = np.empty(nbr.shape[0], dtype=np.int64)
+    for i in range(offs.shape[0] - 1):
+        for m in range(offs[i], offs[i + 1]):
+            j = nbr[m]
+            out[fill[j]] = i
+            fill[j] += 1
+    return cnt, out

@@ -177,9 +177,19 @@ def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, offs, nbr, kern
         grad_out[i, 1] = gy
 
 
+@njit(cache=True, inline="always")
+def _fit_value(ok, s0, den, qx, qy, f0, gdx, gdy, vmin, vmax):
+    """The fit's value at x_I (see interp_velocity), clipped to [vmin, vmax]."""
+    a = (f0 - (gdx * qx + gdy * qy)) / den if ok else f0 / s0
+    return min(max(a, vmin), vmax)
+
+
 @njit(cache=True, parallel=True)
-def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr, kernel, dim, vel_out):
-    """Set b's velocity at the particles of set a, linearly consistent (m/s).
+def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, vel_b2, offs, nbr, kernel, dim, vel_out,
+                    vel_out2):
+    """Set b's velocity at the particles of set a, linearly consistent (m/s),
+    for two velocity fields of b at once (``vel_b``, ``vel_b2``: the local
+    step's v^n and v^*, whose weights are the same; pass one twice for one).
 
     A weighted least-squares linear fit v(x) = a + B (x - x_I) with weights
     w_K = (V_K / h_K) W(r_IK, l_IK); its value a at x_I is exact for linear
@@ -187,41 +197,47 @@ def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr,
     towards the slower particles as a Shepard average would be. Clipped to the
     neighbours' range (no new extrema); Shepard where the fit is ill-posed.
     """
+    nb = pos_b.shape[0]
+    pk = np.empty((nb, 8))  # b's x, y, l, V/h and both velocities, one row (one gather per neighbour)
+    for k in prange(nb):
+        pk[k, 0] = pos_b[k, 0]
+        pk[k, 1] = pos_b[k, 1]
+        pk[k, 2] = l_b[k]
+        pk[k, 3] = V_b[k] / h_b[k]
+        pk[k, 4] = vel_b[k, 0]
+        pk[k, 5] = vel_b[k, 1]
+        pk[k, 6] = vel_b2[k, 0]
+        pk[k, 7] = vel_b2[k, 1]
     for i in prange(nreal_a):
         xi = pos_a[i, 0]
         yi = pos_a[i, 1]
+        li = l_a[i]
         s0 = 0.0
         s1x = 0.0
         s1y = 0.0
         sxx = 0.0
         sxy = 0.0
         syy = 0.0
-        f0x = 0.0
-        f0y = 0.0
-        gxx = 0.0  # sum w v_x dx
-        gxy = 0.0  # sum w v_x dy
-        gyx = 0.0  # sum w v_y dx
-        gyy = 0.0  # sum w v_y dy
-        vminx = 1e300
-        vmaxx = -1e300
-        vminy = 1e300
-        vmaxy = -1e300
+        # per field (1, 2): sum w v_x, sum w v_y, sum w v_x dx, ... dy, sum w v_y dx, ... dy
+        f0x = f0y = gxx = gxy = gyx = gyy = 0.0
+        h0x = h0y = hxx = hxy = hyx = hyy = 0.0
+        vminx = vminy = umin_x = umin_y = 1e300
+        vmaxx = vmaxy = umax_x = umax_y = -1e300
         for m in range(offs[i], offs[i + 1]):
             k = nbr[m]
-            dx = pos_b[k, 0] - xi
-            dy = pos_b[k, 1] - yi
-            r = math.sqrt(dx * dx + dy * dy)
-            w = V_b[k] / h_b[k] * kernel_w(kernel, dim, r, 0.5 * (l_a[i] + l_b[k]))
+            dx = pk[k, 0] - xi
+            dy = pk[k, 1] - yi
+            w = pk[k, 3] * kernel_w(kernel, dim, math.sqrt(dx * dx + dy * dy), 0.5 * (li + pk[k, 2]))
             if w <= 0.0:
                 continue
-            vx = vel_b[k, 0]
-            vy = vel_b[k, 1]
             s0 += w
             s1x += w * dx
             s1y += w * dy
             sxx += w * dx * dx
             sxy += w * dx * dy
             syy += w * dy * dy
+            vx = pk[k, 4]
+            vy = pk[k, 5]
             f0x += w * vx
             f0y += w * vy
             gxx += w * vx * dx
@@ -232,29 +248,40 @@ def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, offs, nbr,
             vmaxx = max(vmaxx, vx)
             vminy = min(vminy, vy)
             vmaxy = max(vmaxy, vy)
+            ux = pk[k, 6]
+            uy = pk[k, 7]
+            h0x += w * ux
+            h0y += w * uy
+            hxx += w * ux * dx
+            hxy += w * ux * dy
+            hyx += w * uy * dx
+            hyy += w * uy * dy
+            umin_x = min(umin_x, ux)
+            umax_x = max(umax_x, ux)
+            umin_y = min(umin_y, uy)
+            umax_y = max(umax_y, uy)
         if s0 <= 0.0:
-            vel_out[i, 0] = 0.0
-            vel_out[i, 1] = 0.0
+            vel_out[i, 0] = vel_out[i, 1] = vel_out2[i, 0] = vel_out2[i, 1] = 0.0
             continue
-        ax = f0x / s0
-        ay = f0y / s0
+        # the fit's value is (f0 - g . q) / den with q = S2^-1 S1, den = s0 - S1 . q
+        qx = 0.0
+        qy = 0.0
+        den = 0.0
         if dim == 1:
-            den = s0 - s1x * s1x / sxx if sxx > 0.0 else 0.0
-            if den > 1e-3 * s0:
-                ax = (f0x - s1x * gxx / sxx) / den
-                ay = (f0y - s1x * gyx / sxx) / den
+            if sxx > 0.0:
+                qx = s1x / sxx
+                den = s0 - s1x * qx
         else:
             det = sxx * syy - sxy * sxy
             if det > 1e-9 * (sxx + syy) ** 2 and det > 0.0:
-                # q = S2^-1 S1
                 qx = (syy * s1x - sxy * s1y) / det
                 qy = (-sxy * s1x + sxx * s1y) / det
                 den = s0 - (s1x * qx + s1y * qy)
-                if den > 1e-3 * s0:
-                    ax = (f0x - (gxx * qx + gxy * qy)) / den
-                    ay = (f0y - (gyx * qx + gyy * qy)) / den
-        vel_out[i, 0] = min(max(ax, vminx), vmaxx)
-        vel_out[i, 1] = min(max(ay, vminy), vmaxy)
+        ok = den > 1e-3 * s0
+        vel_out[i, 0] = _fit_value(ok, s0, den, qx, qy, f0x, gxx, gxy, vminx, vmaxx)
+        vel_out[i, 1] = _fit_value(ok, s0, den, qx, qy, f0y, gyx, gyy, vminy, vmaxy)
+        vel_out2[i, 0] = _fit_value(ok, s0, den, qx, qy, h0x, hxx, hxy, umin_x, umax_x)
+        vel_out2[i, 1] = _fit_value(ok, s0, den, qx, qy, h0y, hyx, hyy, umin_y, umax_y)
 
 
 @njit(cache=True, parallel=True)
