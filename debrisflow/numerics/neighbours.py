@@ -156,7 +156,14 @@ def build_grid(pos, rad, x0, y0, cell, nx, ny):
 def _scan(xi, yi, ri, xyr, start, order, base, x0, y0, cell, nx, ny, out, p, limit):
     """Count the neighbours of (xi, yi) with radius ri; write the first
     ``limit`` of them to out[p:]. Returns the count. ``xyr``: the sources'
-    x, y and radius in cell order (Grid.xyr)."""
+    x, y and radius in cell order (Grid.xyr).
+
+    Without a branch on the distance test (in a disordered flow it is
+    unpredictable, half the candidates fail it): every candidate is written
+    at the row's next free slot, which only a neighbour advances, or, once
+    the row is full, to the last element of ``out``, a slot no row owns
+    (the callers allocate it) and nothing reads."""
+    trash = out.shape[0] - 1
     cnt = 0
     ck = cell
     for k in range(nx.shape[0]):
@@ -164,16 +171,14 @@ def _scan(xi, yi, ri, xyr, start, order, base, x0, y0, cell, nx, ny, out, p, lim
         ix = min(max(int((xi - x0) / ck), 0), nx[k] - 1)
         iy = min(max(int((yi - y0) / ck), 0), ny[k] - 1)
         for cy in range(max(iy - reach, 0), min(iy + reach + 1, ny[k])):
-            for cx in range(max(ix - reach, 0), min(ix + reach + 1, nx[k])):
-                c = base[k] + cx + nx[k] * cy
-                for m in range(start[c], start[c + 1]):
-                    dx = xi - xyr[m, 0]
-                    dy = yi - xyr[m, 1]
-                    rr = max(ri, xyr[m, 2])
-                    if dx * dx + dy * dy < rr * rr:
-                        if cnt < limit:
-                            out[p + cnt] = order[m]
-                        cnt += 1
+            # the cells of a row are consecutive, and so are their sources in xyr: one range
+            row = base[k] + nx[k] * cy
+            for m in range(start[row + max(ix - reach, 0)], start[row + min(ix + reach + 1, nx[k])]):
+                dx = xi - xyr[m, 0]
+                dy = yi - xyr[m, 1]
+                rr = max(ri, xyr[m, 2])
+                out[p + cnt if cnt < limit else trash] = order[m]
+                cnt += dx * dx + dy * dy < rr * rr
         ck *= 2.0
     return cnt
 
@@ -181,7 +186,7 @@ def _scan(xi, yi, ri, xyr, start, order, base, x0, y0, cell, nx, ny, out, p, lim
 @njit(cache=True, parallel=True)
 def _count(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny):
     cnt = np.zeros(nq + 1, dtype=np.int64)
-    dummy = np.empty(0, dtype=np.int64)
+    dummy = np.empty(1, dtype=np.int64)  # _scan's trash slot
     for i in prange(nq):
         cnt[i + 1] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
                            x0, y0, cell, nx, ny, dummy, 0, 0)
@@ -226,7 +231,7 @@ def neighbour_list(qpos, qrad, nq, spos, grid, est=None):
     if est is not None and nq > 0 and est.shape[0] == nq:
         boffs = np.zeros(nq + 1, dtype=np.int64)
         np.cumsum(est + (est >> 2) + 4, out=boffs[1:])
-        buf = np.empty(boffs[-1], dtype=np.int64)
+        buf = np.empty(boffs[-1] + 1, dtype=np.int64)  # + _scan's trash slot
         cnt = np.empty(nq, dtype=np.int64)
         _fill_rows(*args, boffs, buf, cnt)
         if (cnt <= np.diff(boffs)).all():
@@ -237,9 +242,9 @@ def neighbour_list(qpos, qrad, nq, spos, grid, est=None):
             return offs, nbr
     cnt = _count(*args)
     offs = np.cumsum(cnt)
-    nbr = np.empty(offs[-1], dtype=np.int64)
+    nbr = np.empty(offs[-1] + 1, dtype=np.int64)  # + _scan's trash slot
     _fill(*args, offs, nbr)
-    return offs, nbr
+    return offs, nbr[:-1]
 
 
 @njit(cache=True)

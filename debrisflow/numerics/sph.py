@@ -36,7 +36,20 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernels import grad_scale, grad_shape, kernel_all, kernel_w, sum_shapes2, w_scale
+from .kernels import WENDLAND_C2, grad_scale, grad_shape, kernel_all, kernel_w, sum_shapes2, w_scale
+
+# The neighbour sums may be reassociated (so LLVM vectorises them, with the
+# gathers) and contracted to FMAs: 2.4-2.9 times faster height sums on this
+# machine. No flag that assumes finite values (NaNs must still reach the
+# engine's checks). A sum's order is then the compiler's, not the list's:
+# results differ from the sequential order at round-off, and stay the same
+# for any number of threads (each row is summed by one thread).
+FAST = {"reassoc", "contract"}
+# Each kernel below calls its row function twice: once with the 2D default
+# kernel (Wendland C2, d = 2) as constants, once with the run's. With the
+# constants LLVM drops the kernel's dispatch from the loop and vectorises it
+# (the force sum: 10.9 -> 4.9 ns per pair); the other combinations take the
+# general copy.
 
 @njit(cache=True, inline="always")
 def _own_sums(i, li, pos, V, offs, nbr, kernel, dim):
@@ -106,7 +119,7 @@ def _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, m
     bad[i] = 1 if (li >= l_list[i] and l_cap[i] > l_list[i]) else 0
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FAST)
 def summation_heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, grad_h,
                       h_out, om_out, bad):
     """Newton solve of h_I = sum_J V_J W(r_IJ, l_I) with l_I = eta (V_I/h_I)^(1/d).
@@ -119,26 +132,61 @@ def summation_heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, e
     needed more than ``l_list`` (the caller extends their lists and calls
     :func:`summation_heights_rows` for them); returns how many.
     """
+    w2 = kernel == WENDLAND_C2 and dim == 2
     for i in prange(nreal):
-        _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h, h_out, om_out,
-                    bad)
+        if w2:
+            _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, WENDLAND_C2, 2, eta, tol, maxit, grad_h, h_out,
+                        om_out, bad)
+        else:
+            _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h, h_out,
+                        om_out, bad)
     return bad.sum()
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FAST)
 def summation_heights_rows(rows, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h,
                            h_out, om_out, bad):
     """:func:`summation_heights` for the listed particles only (their lists extended)."""
+    w2 = kernel == WENDLAND_C2 and dim == 2
     for t in prange(rows.shape[0]):
-        _height_row(rows[t], pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h, h_out,
-                    om_out, bad)
+        if w2:
+            _height_row(rows[t], pos, V, l, l_cap, l_list, offs, nbr, WENDLAND_C2, 2, eta, tol, maxit, grad_h,
+                        h_out, om_out, bad)
+        else:
+            _height_row(rows[t], pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h,
+                        h_out, om_out, bad)
     out = 0
     for t in range(rows.shape[0]):
         out += bad[rows[t]]
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, inline="always")
+def _cross_row(i, pos_a, l_a, pos_b, V_b, h_b, l_b, offs, nbr, kernel, dim):
+    """cross_interpolate's sums for particle i of a: h_b, grad h_b, sum (V/h) gradW."""
+    xi = pos_a[i, 0]
+    yi = pos_a[i, 1]
+    li = l_a[i]
+    hs = 0.0
+    gx = 0.0
+    gy = 0.0
+    ox = 0.0
+    oy = 0.0
+    for m in range(offs[i], offs[i + 1]):
+        k = nbr[m]
+        dx = xi - pos_b[k, 0]
+        dy = yi - pos_b[k, 1]
+        w, F, _dwdl = kernel_all(kernel, dim, math.sqrt(dx * dx + dy * dy), 0.5 * (li + l_b[k]))
+        vk = V_b[k]
+        hs += vk * w
+        gx += vk * F * dx
+        gy += vk * F * dy
+        ox += vk / h_b[k] * F * dx
+        oy += vk / h_b[k] * F * dy
+    return hs, gx, gy, ox, oy
+
+
+@njit(cache=True, parallel=True, fastmath=FAST)
 def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, offs, nbr, kernel, dim, consistent, h_out, grad_out):
     """The other phase's height and its gradient at the particles of phase a:
 
@@ -151,24 +199,12 @@ def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, offs, nbr, kern
     of the other feels no ripple at the lattice period, but no longer pairwise
     antisymmetric (numerics.cross_gradient chooses).
     """
+    w2 = kernel == WENDLAND_C2 and dim == 2
     for i in prange(nreal_a):
-        xi = pos_a[i, 0]
-        yi = pos_a[i, 1]
-        hs = 0.0
-        gx = 0.0
-        gy = 0.0
-        ox = 0.0
-        oy = 0.0
-        for m in range(offs[i], offs[i + 1]):
-            k = nbr[m]
-            dx = xi - pos_b[k, 0]
-            dy = yi - pos_b[k, 1]
-            w, F, dwdl = kernel_all(kernel, dim, math.sqrt(dx * dx + dy * dy), 0.5 * (l_a[i] + l_b[k]))
-            hs += V_b[k] * w
-            gx += V_b[k] * F * dx
-            gy += V_b[k] * F * dy
-            ox += V_b[k] / h_b[k] * F * dx
-            oy += V_b[k] / h_b[k] * F * dy
+        if w2:
+            hs, gx, gy, ox, oy = _cross_row(i, pos_a, l_a, pos_b, V_b, h_b, l_b, offs, nbr, WENDLAND_C2, 2)
+        else:
+            hs, gx, gy, ox, oy = _cross_row(i, pos_a, l_a, pos_b, V_b, h_b, l_b, offs, nbr, kernel, dim)
         h_out[i] = hs
         if consistent:
             gx -= hs * ox
@@ -184,7 +220,7 @@ def _fit_value(ok, s0, den, qx, qy, f0, gdx, gdy, vmin, vmax):
     return min(max(a, vmin), vmax)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FAST)
 def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, vel_b2, offs, nbr, kernel, dim, vel_out,
                     vel_out2):
     """Set b's velocity at the particles of set a, linearly consistent (m/s),
@@ -284,7 +320,55 @@ def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, vel_b2, of
         vel_out2[i, 1] = _fit_value(ok, s0, den, qx, qy, h0y, hyx, hyy, umin_y, umax_y)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, inline="always")
+def _momentum_row(i, pk, offs, nbr, kernel, dim, alpha, beta):
+    """momentum_rhs's pair sum for particle i (rows of pk as there): the
+    pressure and viscous acceleration, and the sum of dh/dt."""
+    eps2 = 0.01
+    xi = pk[i, 0]
+    yi = pk[i, 1]
+    vxi = pk[i, 2]
+    vyi = pk[i, 3]
+    li = pk[i, 4]
+    inv_li = pk[i, 5]
+    scale_i = pk[i, 6]
+    pi_ = pk[i, 7]
+    hi = pk[i, 9]
+    ci = pk[i, 10]
+    ax = 0.0
+    ay = 0.0
+    hd = 0.0
+    for m in range(offs[i], offs[i + 1]):
+        j = nbr[m]
+        dx = xi - pk[j, 0]
+        dy = yi - pk[j, 1]
+        r2 = dx * dx + dy * dy
+        r = math.sqrt(r2)
+        # no branch (so that the loop vectorises; the ones on the support or on
+        # approach would also be unpredictable in a disordered flow): F = 0
+        # beyond the support, Pi = 0 for receding pairs, and the self pair
+        # (dx = dy = 0, F finite) adds exactly 0
+        Fi = scale_i * grad_shape(kernel, dim, r * inv_li)
+        Fj = pk[j, 6] * grad_shape(kernel, dim, r * pk[j, 5])
+        coef = pi_ * Fi + pk[j, 7] * Fj
+        vr_all = (vxi - pk[j, 2]) * dx + (vyi - pk[j, 3]) * dy
+        vj = pk[j, 8]
+        hd += vj * Fi * vr_all
+        # Monaghan's Pi = (-alpha cb mu + beta mu^2) / hb with mu = lb vr / den, one
+        # division (0 without viscosity, alpha = beta = 0: no branch)
+        vr = min(vr_all, 0.0)
+        lb = 0.5 * (li + pk[j, 4])
+        den = r2 + eps2 * lb * lb
+        hb = 0.5 * (hi + pk[j, 9])
+        cb = 0.5 * (ci + pk[j, 10])
+        Pi = lb * vr * (beta * lb * vr - alpha * cb * den) / (den * den * hb)
+        coef += Pi * 0.5 * (Fi + Fj)
+        ax -= vj * coef * dx
+        ay -= vj * coef * dy
+    return ax, ay, hd
+
+
+@njit(cache=True, parallel=True, fastmath=FAST)
 def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
                  alpha, beta, kappa_g, grad_other, g_t, metric, ginv, acc, hdot):
     """Acceleration of the real particles of one phase (m/s^2), see the module doc.
@@ -302,7 +386,6 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
     dh_I/dt = (1/Omega_I) sum_J V_J (v_I - v_J) . gradW(r_IJ, l_I) (m/s): the
     engine's first guess of l at the next stage (engine.Engine.advance).
     """
-    eps2 = 0.01
     nall = pos.shape[0]
     # per particle, once and packed in one row (one gather per neighbour): x, y, vx, vy, l, 1/l,
     # the gradient's scale sigma/l^(d+2), p/(Omega h^2), V, h, c
@@ -319,48 +402,12 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
         pk[j, 8] = V[j]
         pk[j, 9] = h[j]
         pk[j, 10] = c[j]
-    visc = alpha > 0.0 or beta > 0.0
+    w2 = kernel == WENDLAND_C2 and dim == 2
     for i in prange(nreal):
-        xi = pk[i, 0]
-        yi = pk[i, 1]
-        vxi = pk[i, 2]
-        vyi = pk[i, 3]
-        li = pk[i, 4]
-        inv_li = pk[i, 5]
-        scale_i = pk[i, 6]
-        pi_ = pk[i, 7]
-        hi = pk[i, 9]
-        ci = pk[i, 10]
-        ax = 0.0
-        ay = 0.0
-        hd = 0.0
-        for m in range(offs[i], offs[i + 1]):
-            j = nbr[m]
-            if j == i:
-                continue
-            dx = xi - pk[j, 0]
-            dy = yi - pk[j, 1]
-            r2 = dx * dx + dy * dy
-            r = math.sqrt(r2)
-            # no branch on the support or on approach (both unpredictable in a
-            # disordered flow): F = 0 beyond the support, Pi = 0 for receding pairs
-            Fi = scale_i * grad_shape(kernel, dim, r * inv_li)
-            Fj = pk[j, 6] * grad_shape(kernel, dim, r * pk[j, 5])
-            coef = pi_ * Fi + pk[j, 7] * Fj
-            vr_all = (vxi - pk[j, 2]) * dx + (vyi - pk[j, 3]) * dy
-            vj = pk[j, 8]
-            hd += vj * Fi * vr_all
-            if visc:
-                vr = min(vr_all, 0.0)
-                lb = 0.5 * (li + pk[j, 4])
-                den = r2 + eps2 * lb * lb
-                hb = 0.5 * (hi + pk[j, 9])
-                cb = 0.5 * (ci + pk[j, 10])
-                # Pi = (-alpha cb mu + beta mu^2) / hb with mu = lb vr / den, one division
-                Pi = lb * vr * (beta * lb * vr - alpha * cb * den) / (den * den * hb)
-                coef += Pi * 0.5 * (Fi + Fj)
-            ax -= vj * coef * dx
-            ay -= vj * coef * dy
+        if w2:
+            ax, ay, hd = _momentum_row(i, pk, offs, nbr, WENDLAND_C2, 2, alpha, beta)
+        else:
+            ax, ay, hd = _momentum_row(i, pk, offs, nbr, kernel, dim, alpha, beta)
         hdot[i] = hd / om[i]
         ax -= kappa_g[i] * grad_other[i, 0]
         ay -= kappa_g[i] * grad_other[i, 1]
