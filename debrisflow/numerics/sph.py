@@ -214,6 +214,76 @@ def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, offs, nbr, kern
 
 
 @njit(cache=True, inline="always")
+def _fit_sums(i, pos_a, l_a, pk, offs, nbr, kernel, dim):
+    """interp_velocity's weighted sums for particle i of a (rows of pk as
+    there): sum w, sum w dx, sum w dy, sum w dx^2, sum w dx dy, sum w dy^2,
+    then per field sum w v_x, sum w v_y, sum w v_x dx, .. v_x dy, .. v_y dx,
+    .. v_y dy. No branch (the loop vectorises): w = 0 beyond the support."""
+    xi = pos_a[i, 0]
+    yi = pos_a[i, 1]
+    li = l_a[i]
+    s0 = s1x = s1y = sxx = sxy = syy = 0.0
+    f0x = f0y = gxx = gxy = gyx = gyy = 0.0
+    h0x = h0y = hxx = hxy = hyx = hyy = 0.0
+    for m in range(offs[i], offs[i + 1]):
+        k = nbr[m]
+        dx = pk[k, 0] - xi
+        dy = pk[k, 1] - yi
+        w = pk[k, 3] * kernel_w(kernel, dim, math.sqrt(dx * dx + dy * dy), 0.5 * (li + pk[k, 2]))
+        s0 += w
+        s1x += w * dx
+        s1y += w * dy
+        sxx += w * dx * dx
+        sxy += w * dx * dy
+        syy += w * dy * dy
+        vx = pk[k, 4]
+        vy = pk[k, 5]
+        f0x += w * vx
+        f0y += w * vy
+        gxx += w * vx * dx
+        gxy += w * vx * dy
+        gyx += w * vy * dx
+        gyy += w * vy * dy
+        ux = pk[k, 6]
+        uy = pk[k, 7]
+        h0x += w * ux
+        h0y += w * uy
+        hxx += w * ux * dx
+        hxy += w * ux * dy
+        hyx += w * uy * dx
+        hyy += w * uy * dy
+    return s0, s1x, s1y, sxx, sxy, syy, f0x, f0y, gxx, gxy, gyx, gyy, h0x, h0y, hxx, hxy, hyx, hyy
+
+
+@njit(cache=True, inline="always")
+def _fit_range(i, pos_a, l_a, pk, offs, nbr):
+    """The range (min, max of v_x, of v_y, for both fields) of the neighbours
+    of particle i within the support, r < 2 l_IK = l_I + l_K: a loop of its
+    own, as min and max would keep the sums' loop from vectorising (23.5 ->
+    13.9 ns per pair with both)."""
+    xi = pos_a[i, 0]
+    yi = pos_a[i, 1]
+    li = l_a[i]
+    a0 = a2 = b0 = b2 = 1e300
+    a1 = a3 = b1 = b3 = -1e300
+    for m in range(offs[i], offs[i + 1]):
+        k = nbr[m]
+        dx = pk[k, 0] - xi
+        dy = pk[k, 1] - yi
+        reach = li + pk[k, 2]
+        if dx * dx + dy * dy < reach * reach:
+            a0 = min(a0, pk[k, 4])
+            a1 = max(a1, pk[k, 4])
+            a2 = min(a2, pk[k, 5])
+            a3 = max(a3, pk[k, 5])
+            b0 = min(b0, pk[k, 6])
+            b1 = max(b1, pk[k, 6])
+            b2 = min(b2, pk[k, 7])
+            b3 = max(b3, pk[k, 7])
+    return a0, a1, a2, a3, b0, b1, b2, b3
+
+
+@njit(cache=True, inline="always")
 def _fit_value(ok, s0, den, qx, qy, f0, gdx, gdy, vmin, vmax):
     """The fit's value at x_I (see interp_velocity), clipped to [vmin, vmax]."""
     a = (f0 - (gdx * qx + gdy * qy)) / den if ok else f0 / s0
@@ -244,58 +314,15 @@ def interp_velocity(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, vel_b, vel_b2, of
         pk[k, 5] = vel_b[k, 1]
         pk[k, 6] = vel_b2[k, 0]
         pk[k, 7] = vel_b2[k, 1]
+    w2 = kernel == WENDLAND_C2 and dim == 2
     for i in prange(nreal_a):
-        xi = pos_a[i, 0]
-        yi = pos_a[i, 1]
-        li = l_a[i]
-        s0 = 0.0
-        s1x = 0.0
-        s1y = 0.0
-        sxx = 0.0
-        sxy = 0.0
-        syy = 0.0
-        # per field (1, 2): sum w v_x, sum w v_y, sum w v_x dx, ... dy, sum w v_y dx, ... dy
-        f0x = f0y = gxx = gxy = gyx = gyy = 0.0
-        h0x = h0y = hxx = hxy = hyx = hyy = 0.0
-        vminx = vminy = umin_x = umin_y = 1e300
-        vmaxx = vmaxy = umax_x = umax_y = -1e300
-        for m in range(offs[i], offs[i + 1]):
-            k = nbr[m]
-            dx = pk[k, 0] - xi
-            dy = pk[k, 1] - yi
-            w = pk[k, 3] * kernel_w(kernel, dim, math.sqrt(dx * dx + dy * dy), 0.5 * (li + pk[k, 2]))
-            if w <= 0.0:
-                continue
-            s0 += w
-            s1x += w * dx
-            s1y += w * dy
-            sxx += w * dx * dx
-            sxy += w * dx * dy
-            syy += w * dy * dy
-            vx = pk[k, 4]
-            vy = pk[k, 5]
-            f0x += w * vx
-            f0y += w * vy
-            gxx += w * vx * dx
-            gxy += w * vx * dy
-            gyx += w * vy * dx
-            gyy += w * vy * dy
-            vminx = min(vminx, vx)
-            vmaxx = max(vmaxx, vx)
-            vminy = min(vminy, vy)
-            vmaxy = max(vmaxy, vy)
-            ux = pk[k, 6]
-            uy = pk[k, 7]
-            h0x += w * ux
-            h0y += w * uy
-            hxx += w * ux * dx
-            hxy += w * ux * dy
-            hyx += w * uy * dx
-            hyy += w * uy * dy
-            umin_x = min(umin_x, ux)
-            umax_x = max(umax_x, ux)
-            umin_y = min(umin_y, uy)
-            umax_y = max(umax_y, uy)
+        if w2:
+            (s0, s1x, s1y, sxx, sxy, syy, f0x, f0y, gxx, gxy, gyx, gyy,
+             h0x, h0y, hxx, hxy, hyx, hyy) = _fit_sums(i, pos_a, l_a, pk, offs, nbr, WENDLAND_C2, 2)
+        else:
+            (s0, s1x, s1y, sxx, sxy, syy, f0x, f0y, gxx, gxy, gyx, gyy,
+             h0x, h0y, hxx, hxy, hyx, hyy) = _fit_sums(i, pos_a, l_a, pk, offs, nbr, kernel, dim)
+        vminx, vmaxx, vminy, vmaxy, umin_x, umax_x, umin_y, umax_y = _fit_range(i, pos_a, l_a, pk, offs, nbr)
         if s0 <= 0.0:
             vel_out[i, 0] = vel_out[i, 1] = vel_out2[i, 0] = vel_out2[i, 1] = 0.0
             continue
