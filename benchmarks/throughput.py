@@ -84,7 +84,9 @@ def _sums_counter():
             cap = min(l_cap[i], l_list[i])
             c = 0
             for _ in range(maxit):
-                hs, d1, _d2 = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
+                sums = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
+                hs = sums[0]
+                d1 = sums[1]
                 c += 1
                 f = hs - target / li**dim
                 fp = d1 + dim * target / li ** (dim + 1)

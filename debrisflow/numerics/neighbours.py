@@ -39,39 +39,54 @@ class Grid:
         self.xyr = xyr  # x, y, rad of the sources in cell order (the scans read them contiguously)
 
 
-BASE_QUANTILES = (0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 1.0)
+BASE_QUANTILES = np.array([0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 1.0])
 COST_SAMPLE = 4096
 
 
-def _base_cell(rad):
+def _base_cell(rad, dim):
     """Base cell side: rad_q (1 + 1e-6) / SUB for the quantile q of the radii
     that minimises the candidates a scan visits. A query i visits, on each
-    level k, (2 max(SUB, ceil(rad_i / c_k)) + 1)^2 cells of side c_k holding
+    level k, (2 max(SUB, ceil(rad_i / c_k)) + 1)^d cells of side c_k holding
     that level's share of the sources. With the median radius as the base
     (the rule until 2026-12-16) every particle a hair above the median went
     to level 1, and in a bulk of nearly equal radii that is half of them:
     2.5 times the candidates of one level. Evaluated on a strided sample of
-    at most COST_SAMPLE radii."""
-    r = np.sort(rad[:: max(1, rad.size // COST_SAMPLE)])
-    best, cell = np.inf, 0.0
-    for q in BASE_QUANTILES:
-        c0 = float(r[min(int(q * (r.size - 1) + 0.5), r.size - 1)]) * (1.0 + 1e-6) / SUB
-        lev = np.zeros(r.size, dtype=np.int64)
-        ck = c0
-        while True:  # the binning of _bin: the smallest level whose cells hold rad / SUB
-            up = r > SUB * ck
-            if not up.any() or lev.max() >= MAX_LEVELS - 1:
-                break
-            lev += up
-            ck *= 2.0
-        share = np.bincount(lev) / r.size
+    at most COST_SAMPLE radii (compiled: it runs at every list build)."""
+    return _base_cell_jit(np.ascontiguousarray(rad[:: max(1, rad.size // COST_SAMPLE)]), dim, BASE_QUANTILES)
+
+
+@njit(cache=True)
+def _base_cell_jit(sample, dim, quantiles):
+    r = np.sort(sample)
+    n = r.size
+    best = np.inf
+    cell = 0.0
+    share = np.zeros(MAX_LEVELS)
+    lev = np.zeros(n, dtype=np.int64)
+    for q in quantiles:
+        c0 = r[min(int(q * (n - 1) + 0.5), n - 1)] * (1.0 + 1e-6) / SUB
+        share[:] = 0.0
+        for t in range(n):  # the binning of _bin: the smallest level whose cells hold rad / SUB
+            k = 0
+            ck = c0
+            while r[t] > SUB * ck and k < MAX_LEVELS - 1:
+                k += 1
+                ck *= 2.0
+            lev[t] = k
+            share[k] += 1.0 / n
         cost = 0.0
-        for k in np.nonzero(share)[0]:
+        for k in range(MAX_LEVELS):
+            if share[k] == 0.0:
+                continue
             ck = c0 * 2.0**k
-            reach = np.maximum(SUB, np.ceil(r / ck))
-            cost += share[k] * float((((2.0 * reach + 1.0) * ck) ** 2).mean())
+            area = 0.0
+            for t in range(n):
+                side = (2.0 * max(SUB, math.ceil(r[t] / ck)) + 1.0) * ck
+                area += side if dim == 1 else side * side
+            cost += share[k] * area / n
         if cost < best:
-            best, cell = cost, c0
+            best = cost
+            cell = c0
     return cell
 
 
@@ -80,7 +95,8 @@ def grid_frame(pos_list, rad_list, max_cells=50_000_000):
 
     The base cell is chosen by :func:`_base_cell` so that the bulk sits on level 0."""
     allr = np.concatenate([r for r in rad_list if r.size]) if any(r.size for r in rad_list) else np.ones(1)
-    cell = _base_cell(allr)
+    flat = all(p.shape[0] == 0 or not p[:, 1].any() for p in pos_list)  # 1D: y = 0, one row of cells
+    cell = _base_cell(allr, 1 if flat else 2)
     rmax = float(allr.max()) / SUB
     nlev = 1
     while cell * 2 ** (nlev - 1) < rmax and nlev < MAX_LEVELS:
