@@ -532,9 +532,10 @@ class Engine:
         """First guess of the next Newton solve of l: l0 + dt sum_j coef_j
         rate_j, as the Runge-Kutta stage (or the step, with the weights b)
         moves the positions. From the previous evaluation's l the solves of a
-        disordered 2D flow took 1.7 sums on average, from this guess 1.0-1.1
-        (benchmarks/results/throughput.md). Kept within 0.8-1.25 of l0 and
-        the cap; only a guess (the Newton solve sets l)."""
+        disordered 2D flow took 1.3-2 sums, from this guess 1.0-1.1 with one
+        phase and 1.0-1.3 with two, whose local step moves the particles
+        after the guess (benchmarks/results/throughput.md). Kept within
+        0.8-1.25 of l0 and the cap; only a guess (the Newton solve sets l)."""
         guess = l0 + dt * sum(c * r for c, r in zip(coef, rates) if c != 0.0)
         self.l[k] = np.minimum(np.clip(guess, 0.8 * l0, 1.25 * l0), self.l_cap[k])
 

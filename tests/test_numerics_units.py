@@ -525,3 +525,43 @@ def test_cross_list_transpose_equals_the_scan():
     assert np.array_equal(o_t, o_f)
     assert _listed(o_t, n_t, fpos.shape[0]) == _listed(o_f, n_f, fpos.shape[0])
     assert all(np.all(np.diff(n_t[o_t[i]:o_t[i + 1]]) > 0) for i in range(fpos.shape[0]))
+
+
+def test_first_guess_of_l_follows_the_stages():
+    """engine.Engine._guess_l: on a disordered 2D dam break (2,500 particles,
+    RK4 at the CFL step, where l changes by up to 3 % in a stage), the guess
+    each Newton solve starts from is off the l it converges to by a median
+    (over the particles) many times smaller than the last evaluation's l,
+    the start before the guess (measured over the evaluations of steps 1-6:
+    3.1 to 430 times, median 41; the guess's median at most 5.2e-4, in the
+    first steps' transient). Asserted: every evaluation at least 2 times,
+    the median one 10 times (a guess that stopped following the stages
+    gives 1), the guess's median below 1e-3."""
+    case = dict(dimension=2, phases={"fluid": {"density": 1000.0}},
+                initial=[dict(region=dict(shape="rectangle", x_min=-2.5, x_max=2.5, y_min=-2.5, y_max=2.5),
+                              h_s=0.0, h_w=1.0)],
+                numerics=dict(particle_spacing=0.1), time=dict(end=10.0))
+    eng = Engine(lower(Case.model_validate(case)))
+    eng.pos["fluid"] += 0.02 * np.random.default_rng(8).uniform(-1.0, 1.0, eng.pos["fluid"].shape)
+    evaluate = eng.evaluate
+    off, off_last = [], []
+    last = {}
+
+    def recording(pos, vel, step_start=True):
+        guess = eng.l["fluid"].copy()
+        out = evaluate(pos, vel, step_start)
+        got = eng.l["fluid"]
+        if "l" in last:
+            off.append(np.median(np.abs(guess / got - 1.0)))
+            off_last.append(np.median(np.abs(last["l"] / got - 1.0)))
+        last["l"] = got.copy()
+        return out
+
+    eng.evaluate = recording
+    for _ in range(6):
+        ev = eng.evaluate(eng.pos, eng.vel)
+        eng.advance(ev, eng.dt_cfl(ev))
+    off, off_last = np.array(off[3:]), np.array(off_last[3:])
+    ratio = off_last / np.maximum(off, 1e-300)
+    assert ratio.min() > 2.0 and np.median(ratio) > 10.0, ratio
+    assert off.max() < 1e-3, off

@@ -62,7 +62,6 @@ def _base_cell_jit(sample, dim, quantiles):
     best = np.inf
     cell = 0.0
     share = np.zeros(MAX_LEVELS)
-    lev = np.zeros(n, dtype=np.int64)
     for q in quantiles:
         c0 = r[min(int(q * (n - 1) + 0.5), n - 1)] * (1.0 + 1e-6) / SUB
         share[:] = 0.0
@@ -72,7 +71,6 @@ def _base_cell_jit(sample, dim, quantiles):
             while r[t] > SUB * ck and k < MAX_LEVELS - 1:
                 k += 1
                 ck *= 2.0
-            lev[t] = k
             share[k] += 1.0 / n
         cost = 0.0
         for k in range(MAX_LEVELS):

@@ -82,8 +82,8 @@ def _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, m
     new sum: h and dh/dl at l + s follow from the sums at l by Taylor (to
     s^3 and s^2, i.e. within tol^1.5 and tol relative), and l + s solves
     the height equation to the Newton error ~ s^2 ~ tol. Started from the
-    last evaluation's l (within 1e-4 for most particles in a stage of a
-    step at CFL 1), most solves take one sum instead of two."""
+    engine's guess (l advanced along the stage by dh/dt,
+    engine.Engine._guess_l), most solves take one sum instead of two."""
     li = l[i]
     target = V[i] * eta**dim
     cap = min(l_cap[i], l_list[i])
