@@ -40,7 +40,7 @@ from .numerics import sleep, sph
 from .numerics.integrators import REAL_AXIS_LIMIT, tableau
 from .numerics.kernels import SUPPORT
 from .numerics.local_step import explicit_sources, local_update
-from .numerics.neighbours import build_grid, grid_frame, neighbour_list, splice_rows, transpose
+from .numerics.neighbours import build_grid, grid_frame, max_distance, neighbour_list, splice_rows, transpose
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
@@ -377,7 +377,7 @@ class Engine:
             return None
         if any(pos[k].shape[0] != L["pos"][k].shape[0] for k in self.names):
             return None
-        moved = max(float(np.sqrt(((pos[k] - L["pos"][k]) ** 2).sum(axis=1).max(initial=0.0))) for k in self.names)
+        moved = max(max_distance(pos[k], L["pos"][k]) for k in self.names)
         for k in self.names:  # each support, with room for l to grow 2 % in the Newton solve
             if np.any(SUPPORT * REUSE_ROOM * self.l[k] + 2.0 * moved > L["rads"][k][: self.l[k].size]):
                 return None

@@ -311,3 +311,15 @@ def transpose(offs, nbr, ncols):
             out[fill[j]] = i
             fill[j] += 1
     return cnt, out
+
+
+@njit(cache=True, parallel=True)
+def max_distance(a, b):
+    """max_i |a_i - b_i| (m) of two N x 2 position arrays (0 if empty): how
+    far the particles moved since a list was built (engine._reusable)."""
+    m = 0.0
+    for i in prange(a.shape[0]):
+        dx = a[i, 0] - b[i, 0]
+        dy = a[i, 1] - b[i, 1]
+        m = max(m, dx * dx + dy * dy)
+    return math.sqrt(m)
