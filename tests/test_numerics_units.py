@@ -565,3 +565,13 @@ def test_first_guess_of_l_follows_the_stages():
     ratio = off_last / np.maximum(off, 1e-300)
     assert ratio.min() > 2.0 and np.median(ratio) > 10.0, ratio
     assert off.max() < 1e-3, off
+
+
+def test_max_distance_equals_numpy():
+    """neighbours.max_distance (engine._reusable's motion since a list was
+    built) against numpy on random points, and 0 for no points."""
+    from debrisflow.numerics.neighbours import max_distance
+    rng = np.random.default_rng(4)
+    a, b = rng.uniform(-5.0, 5.0, (3001, 2)), rng.uniform(-5.0, 5.0, (3001, 2))
+    assert max_distance(a, b) == pytest.approx(float(np.sqrt(((a - b) ** 2).sum(axis=1).max())), rel=1e-15)
+    assert max_distance(a[:0], b[:0]) == 0.0
