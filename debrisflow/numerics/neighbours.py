@@ -40,7 +40,7 @@ class Grid:
 
 
 BASE_QUANTILES = np.array([0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 1.0])
-COST_SAMPLE = 4096
+COST_SAMPLE = 1024
 
 
 def _base_cell(rad, dim):

@@ -55,17 +55,15 @@ def _near_any(qpos, qrad, spos, srad, ext, start, order, base, x0, y0, cell, nx,
             for cy in range(max(iy - reach, 0), min(iy + reach + 1, ny[k])):
                 if hit:
                     break
-                for cx in range(max(ix - reach, 0), min(ix + reach + 1, nx[k])):
-                    c = base[k] + cx + nx[k] * cy
-                    for m in range(start[c], start[c + 1]):
-                        j = order[m]
-                        dx = xi - spos[j, 0]
-                        dy = yi - spos[j, 1]
-                        rr = max(ri, srad[j]) + ext[j]
-                        if dx * dx + dy * dy < rr * rr:
-                            hit = 1
-                            break
-                    if hit:
+                # the cells of a row are consecutive, and so are their sources: one range
+                row = base[k] + nx[k] * cy
+                for m in range(start[row + max(ix - reach, 0)], start[row + min(ix + reach + 1, nx[k])]):
+                    j = order[m]
+                    dx = xi - spos[j, 0]
+                    dy = yi - spos[j, 1]
+                    rr = max(ri, srad[j]) + ext[j]
+                    if dx * dx + dy * dy < rr * rr:
+                        hit = 1
                         break
             ck *= 2.0
         out[i] = hit
