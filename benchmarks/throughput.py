@@ -73,7 +73,7 @@ def _sums_counter():
 
     from numba import njit, prange
 
-    from debrisflow.numerics.sph import _own_sums
+    from debrisflow.numerics.sph import _own_sums, newton_l
 
     @njit(parallel=True)
     def count(pos, V, l, l_cap, l_list, n, offs, nbr, kernel, dim, eta, tol, maxit, out):
@@ -85,15 +85,8 @@ def _sums_counter():
             c = 0
             for _ in range(maxit):
                 sums = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
-                hs = sums[0]
-                d1 = sums[1]
                 c += 1
-                f = hs - target / li**dim
-                fp = d1 + dim * target / li ** (dim + 1)
-                lnew = li - f / fp if fp > 0.0 else eta * (V[i] / hs) ** (1.0 / dim)
-                if lnew < 0.5 * li or lnew > 2.0 * li:
-                    lnew = eta * (V[i] / hs) ** (1.0 / dim)
-                lnew = min(lnew, cap)
+                lnew = newton_l(li, sums[0], sums[1], V[i], target, eta, dim, cap)
                 if abs(lnew - li) <= taylor * li:
                     break
                 li = lnew

@@ -555,7 +555,7 @@ class Engine:
                                     [self.asleep[k] for k in self.names], [self.pos[k] for k in self.names], rad,
                                     travel, self.sleep_after)
         self.woken += woken
-        if slept:  # self.l holds the last stage's l: a sleeper keeps the one at its position, at the step's start
+        if slept:  # self.l holds the next step's guess: a sleeper keeps the l at its position, the step start's
             for k in self.names:
                 sl = self.asleep[k]
                 self.l[k][sl] = self._cache[k][5][sl]

@@ -74,6 +74,19 @@ def _own_sums(i, li, pos, V, offs, nbr, kernel, dim):
 
 
 @njit(cache=True, inline="always")
+def newton_l(li, hs, d1, Vi, target, eta, dim, cap):
+    """One Newton step on l for f(l) = h(l) - target / l^d (target = V eta^d),
+    from the sums hs = h(li), d1 = dh/dl(li); the fixed-point update
+    eta (V/h)^(1/d) where Newton would leave [li/2, 2 li]; at most ``cap``."""
+    f = hs - target / li**dim
+    fp = d1 + dim * target / li ** (dim + 1)
+    lnew = li - f / fp if fp > 0.0 else eta * (Vi / hs) ** (1.0 / dim)
+    if lnew < 0.5 * li or lnew > 2.0 * li:
+        lnew = eta * (Vi / hs) ** (1.0 / dim)
+    return min(lnew, cap)
+
+
+@njit(cache=True, inline="always")
 def _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, maxit, grad_h, h_out, om_out, bad):
     """Newton on l for particle i (see summation_heights); writes l[i], h_out[i],
     om_out[i] and bad[i] (1 if it needed more than its list covers).
@@ -94,12 +107,7 @@ def _height_row(i, pos, V, l, l_cap, l_list, offs, nbr, kernel, dim, eta, tol, m
     d2 = 0.0
     for it in range(maxit):
         hs, d1, d2 = _own_sums(i, li, pos, V, offs, nbr, kernel, dim)
-        f = hs - target / li**dim
-        fp = d1 + dim * target / li ** (dim + 1)
-        lnew = li - f / fp if fp > 0.0 else eta * (V[i] / hs) ** (1.0 / dim)
-        if lnew < 0.5 * li or lnew > 2.0 * li:
-            lnew = eta * (V[i] / hs) ** (1.0 / dim)
-        lnew = min(lnew, cap)
+        lnew = newton_l(li, hs, d1, V[i], target, eta, dim, cap)
         step = lnew - li
         if abs(step) <= taylor * li:
             hs += step * (d1 + 0.5 * step * d2)
@@ -178,11 +186,12 @@ def _cross_row(i, pos_a, l_a, pos_b, V_b, h_b, l_b, offs, nbr, kernel, dim):
         dy = yi - pos_b[k, 1]
         w, F, _dwdl = kernel_all(kernel, dim, math.sqrt(dx * dx + dy * dy), 0.5 * (li + l_b[k]))
         vk = V_b[k]
+        vh = vk / h_b[k]
         hs += vk * w
         gx += vk * F * dx
         gy += vk * F * dy
-        ox += vk / h_b[k] * F * dx
-        oy += vk / h_b[k] * F * dy
+        ox += vh * F * dx
+        oy += vh * F * dy
     return hs, gx, gy, ox, oy
 
 
