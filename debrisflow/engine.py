@@ -40,7 +40,8 @@ from .numerics import sleep, sph
 from .numerics.integrators import REAL_AXIS_LIMIT, tableau
 from .numerics.kernels import SUPPORT
 from .numerics.local_step import explicit_sources, local_update
-from .numerics.neighbours import build_grid, grid_frame, max_distance, neighbour_list, splice_rows, transpose
+from .numerics.neighbours import (ScanBuffer, build_grid, grid_frame, max_distance, neighbour_list, splice_rows,
+                                  transpose)
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
@@ -141,6 +142,7 @@ class Engine:
         self._lists = None  # the last neighbour lists built and what they cover (see _reusable)
         self._awake_version = 0
         self._rows_est: Dict[tuple, np.ndarray] = {}  # the last list's row lengths, per list kind (_neighbours)
+        self._scan_buf = ScanBuffer()  # the list scans' buffer, reused build after build
         self.t = 0.0
         self.step = 0
         self.wall_hits = 0
@@ -428,11 +430,11 @@ class Engine:
         if last is not None and last.shape[0] != nq:
             last = None
         if rows is None:
-            offs, nbr = neighbour_list(qpos, qrad, nq, spos, grid, last)
+            offs, nbr = neighbour_list(qpos, qrad, nq, spos, grid, last, self._scan_buf)
             self._rows_est[key] = np.diff(offs)
             return offs, nbr
         sub, nbr = neighbour_list(qpos[rows], qrad[rows], rows.size, spos, grid,
-                                  None if last is None else last[rows])
+                                  None if last is None else last[rows], self._scan_buf)
         cnt = np.zeros(nq, dtype=np.int64)
         cnt[rows] = np.diff(sub)
         offs = np.zeros(nq + 1, dtype=np.int64)

@@ -54,16 +54,19 @@ def kernel_all(kernel, dim, r, l):
 
 
 @njit(cache=True, inline="always")
-def grad_scale(kernel, dim, l):
-    """sigma_d / l^(d+2): F(r, l) = grad_scale(l) * grad_shape(r / l) (see grad_shape)."""
-    return _sigma(kernel, dim) / l ** (dim + 2)
+def grad_scale_inv(kernel, dim, inv):
+    """sigma_d / l^(d+2) from inv = 1/l, by multiplications only (in the force
+    sum, per pair: cheaper than gathering it): F(r, l) = grad_scale_inv(1/l)
+    * grad_shape(r / l) (see grad_shape)."""
+    inv2 = inv * inv
+    return _sigma(kernel, dim) * inv2 * (inv2 if dim == 2 else inv)
 
 
 @njit(cache=True, inline="always")
 def grad_shape(kernel, dim, q):
     """f'(q) / q, finite at q = 0 and 0 for q >= 2, in closed form (no division
     for Wendland C2): F = (dW/dr)/r = sigma_d / l^(d+2) * f'(q) / q, the same
-    F as :func:`kernel_all` with a precomputed scale per particle."""
+    F as :func:`kernel_all` with the scale of :func:`grad_scale_inv`."""
     if kernel == CUBIC_SPLINE:
         if q >= 2.0:
             return 0.0

@@ -231,7 +231,24 @@ def _compact(buf, boffs, cnt, offs, nbr):
             nbr[p + k] = buf[q + k]
 
 
-def neighbour_list(qpos, qrad, nq, spos, grid, est=None):
+class ScanBuffer:
+    """The single scan's buffer, kept between list builds (its content is dead
+    once the list is compacted). A fresh one per build (about 1.3 times the
+    list, 65 MB at 100,000 particles) cost the kernel's zeroing of its pages:
+    10 % of a build (benchmarks/results/throughput.md, 2026-12-16)."""
+
+    __slots__ = ("a",)
+
+    def __init__(self):
+        self.a = np.empty(0, dtype=np.int64)
+
+    def get(self, size):
+        if self.a.shape[0] < size:
+            self.a = np.empty(size + (size >> 3), dtype=np.int64)
+        return self.a[:size]
+
+
+def neighbour_list(qpos, qrad, nq, spos, grid, est=None, work=None):
     """CSR neighbours, in the set binned by ``grid`` (positions ``spos``, which
     the grid holds a copy of in cell order), of the first ``nq`` query points
     ``qpos`` with radii ``qrad``: (offsets of length nq + 1, indices).
@@ -239,13 +256,15 @@ def neighbour_list(qpos, qrad, nq, spos, grid, est=None):
     With ``est`` (nq row lengths, e.g. the previous list's) each row gets
     room for 1.25 est + 4 and a single scan fills them (the buffer is about
     the list's size however unequal the rows: a thin front's large l next to
-    the bulk's); without it, or if a row overflows, it counts and fills."""
+    the bulk's); without it, or if a row overflows, it counts and fills.
+    ``work``: a ScanBuffer for that scan (else a fresh array)."""
     g = grid
     args = (qpos, qrad, nq, g.xyr, g.start, g.order, g.base, g.x0, g.y0, g.cell, g.nx, g.ny)
     if est is not None and nq > 0 and est.shape[0] == nq:
         boffs = np.zeros(nq + 1, dtype=np.int64)
         np.cumsum(est + (est >> 2) + 4, out=boffs[1:])
-        buf = np.empty(boffs[-1] + 1, dtype=np.int64)  # + _scan's trash slot
+        size = boffs[-1] + 1  # + _scan's trash slot
+        buf = np.empty(size, dtype=np.int64) if work is None else work.get(size)
         cnt = np.empty(nq, dtype=np.int64)
         _fill_rows(*args, boffs, buf, cnt)
         if (cnt <= np.diff(boffs)).all():

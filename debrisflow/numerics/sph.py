@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernels import WENDLAND_C2, grad_scale, grad_shape, kernel_all, kernel_w, sum_shapes2, w_scale
+from .kernels import WENDLAND_C2, grad_scale_inv, grad_shape, kernel_all, kernel_w, sum_shapes2, w_scale
 
 # The neighbour sums may be reassociated (so LLVM vectorises them, with the
 # gathers) and contracted to FMAs: 2.4-2.9 times faster height sums on this
@@ -367,10 +367,10 @@ def _momentum_row(i, pk, offs, nbr, kernel, dim, alpha, beta):
     vyi = pk[i, 3]
     li = pk[i, 4]
     inv_li = pk[i, 5]
-    scale_i = pk[i, 6]
-    pi_ = pk[i, 7]
-    hi = pk[i, 9]
-    ci = pk[i, 10]
+    scale_i = grad_scale_inv(kernel, dim, inv_li)
+    pi_ = pk[i, 6]
+    hi = pk[i, 8]
+    ci = pk[i, 9]
     ax = 0.0
     ay = 0.0
     hd = 0.0
@@ -385,18 +385,19 @@ def _momentum_row(i, pk, offs, nbr, kernel, dim, alpha, beta):
         # beyond the support, Pi = 0 for receding pairs, and the self pair
         # (dx = dy = 0, F finite) adds exactly 0
         Fi = scale_i * grad_shape(kernel, dim, r * inv_li)
-        Fj = pk[j, 6] * grad_shape(kernel, dim, r * pk[j, 5])
-        coef = pi_ * Fi + pk[j, 7] * Fj
+        inv_lj = pk[j, 5]
+        Fj = grad_scale_inv(kernel, dim, inv_lj) * grad_shape(kernel, dim, r * inv_lj)
+        coef = pi_ * Fi + pk[j, 6] * Fj
         vr_all = (vxi - pk[j, 2]) * dx + (vyi - pk[j, 3]) * dy
-        vj = pk[j, 8]
+        vj = pk[j, 7]
         hd += vj * Fi * vr_all
         # Monaghan's Pi = (-alpha cb mu + beta mu^2) / hb with mu = lb vr / den, one
         # division (0 without viscosity, alpha = beta = 0: no branch)
         vr = min(vr_all, 0.0)
         lb = 0.5 * (li + pk[j, 4])
         den = r2 + eps2 * lb * lb
-        hb = 0.5 * (hi + pk[j, 9])
-        cb = 0.5 * (ci + pk[j, 10])
+        hb = 0.5 * (hi + pk[j, 8])
+        cb = 0.5 * (ci + pk[j, 9])
         Pi = lb * vr * (beta * lb * vr - alpha * cb * den) / (den * den * hb)
         coef += Pi * 0.5 * (Fi + Fj)
         ax -= vj * coef * dx
@@ -424,8 +425,9 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
     """
     nall = pos.shape[0]
     # per particle, once and packed in one row (one gather per neighbour): x, y, vx, vy, l, 1/l,
-    # the gradient's scale sigma/l^(d+2), p/(Omega h^2), V, h, c
-    pk = np.empty((nall, 11))
+    # p/(Omega h^2), V, h, c; the gradient's scale sigma/l^(d+2) is recomputed from 1/l per pair
+    # (multiplications are cheaper than an eleventh gather)
+    pk = np.empty((nall, 10))
     for j in prange(nall):
         pk[j, 0] = pos[j, 0]
         pk[j, 1] = pos[j, 1]
@@ -433,11 +435,10 @@ def momentum_rhs(pos, vel, V, h, l, om, p, c, nreal, offs, nbr, kernel, dim,
         pk[j, 3] = vel[j, 1]
         pk[j, 4] = l[j]
         pk[j, 5] = 1.0 / l[j]
-        pk[j, 6] = grad_scale(kernel, dim, l[j])
-        pk[j, 7] = p[j] / (om[j] * h[j] * h[j])
-        pk[j, 8] = V[j]
-        pk[j, 9] = h[j]
-        pk[j, 10] = c[j]
+        pk[j, 6] = p[j] / (om[j] * h[j] * h[j])
+        pk[j, 7] = V[j]
+        pk[j, 8] = h[j]
+        pk[j, 9] = c[j]
     w2 = kernel == WENDLAND_C2 and dim == 2
     for i in prange(nreal):
         if w2:
