@@ -525,6 +525,16 @@ def test_cross_list_transpose_equals_the_scan():
     assert np.array_equal(o_t, o_f)
     assert _listed(o_t, n_t, fpos.shape[0]) == _listed(o_f, n_f, fpos.shape[0])
     assert all(np.all(np.diff(n_t[o_t[i]:o_t[i + 1]]) > 0) for i in range(fpos.shape[0]))
+    previous = numba.get_num_threads()  # each thread places its block of rows: the same for any number
+    try:
+        for threads in range(1, min(numba.config.NUMBA_NUM_THREADS, 3) + 1):
+            numba.set_num_threads(threads)
+            o_k, n_k = transpose(o_s, n_s, fpos.shape[0])
+            assert np.array_equal(o_k, o_t) and np.array_equal(n_k, n_t)
+    finally:
+        numba.set_num_threads(previous)
+    o_e, n_e = transpose(np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.int64), 5)  # no rows
+    assert np.array_equal(o_e, np.zeros(6)) and n_e.size == 0
 
 
 def test_first_guess_of_l_follows_the_stages():
@@ -575,3 +585,19 @@ def test_max_distance_equals_numpy():
     a, b = rng.uniform(-5.0, 5.0, (3001, 2)), rng.uniform(-5.0, 5.0, (3001, 2))
     assert max_distance(a, b) == pytest.approx(float(np.sqrt(((a - b) ** 2).sum(axis=1).max())), rel=1e-15)
     assert max_distance(a[:0], b[:0]) == 0.0
+
+
+def test_large_arrays_reuse_freed_memory():
+    """engine.keep_freed_memory: with glibc, an array above its default
+    mapping threshold (here 64 MB) freed and allocated again comes back from
+    the heap with its old content, not as fresh pages the kernel must zero
+    (which cost 11 % of a step at 100,000 particles)."""
+    from debrisflow.engine import keep_freed_memory
+    if not keep_freed_memory():
+        pytest.skip("not glibc: malloc's thresholds are not set")
+    n = 8 << 20  # 64 MB of float64
+    a = np.empty(n)
+    a[:] = 7.0
+    del a
+    b = np.empty(n)
+    assert np.count_nonzero(b[1024:] == 7.0) > 0.99 * (n - 1024)

@@ -20,6 +20,7 @@ the same). Positions are N x 2 arrays; a 1D case has y = 0 and one row of cells.
 
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -310,26 +311,45 @@ def splice_rows(offs, nbr, rows, sub_offs, sub_nbr):
     return new_offs, out
 
 
-@njit(cache=True)
 def transpose(offs, nbr, ncols):
     """The CSR list of the sources' view: row j of the result lists the query
     points i with j in row i of (offs, nbr), in ascending i. Since the search
     keeps a pair by max(rad_i, rad_j), symmetric in the two sets, the other
     phase's cross list is the transpose of this phase's (engine.py), a
-    counting sort instead of a second scan."""
-    cnt = np.zeros(ncols + 1, dtype=np.int64)
-    for m in range(nbr.shape[0]):
-        cnt[nbr[m] + 1] += 1
+    counting sort instead of a second scan. In parallel: each thread counts
+    and then places the entries of its own block of rows, after those of the
+    blocks before it, so the result is the same for any number of threads."""
+    return _transpose(offs, nbr, ncols, max(1, min(numba.get_num_threads(), 8, offs.shape[0] - 1)))
+
+
+@njit(cache=True, parallel=True)
+def _transpose(offs, nbr, ncols, nt):
+    nrows = offs.shape[0] - 1
+    cnt = np.zeros((nt, ncols), dtype=np.int64)
+    for t in prange(nt):
+        for i in range(nrows * t // nt, nrows * (t + 1) // nt):
+            for m in range(offs[i], offs[i + 1]):
+                cnt[t, nbr[m]] += 1
+    out_offs = np.zeros(ncols + 1, dtype=np.int64)
     for j in range(ncols):
-        cnt[j + 1] += cnt[j]
-    fill = cnt[:-1].copy()
+        c = 0
+        for t in range(nt):
+            c += cnt[t, j]
+        out_offs[j + 1] = out_offs[j] + c
+    for j in prange(ncols):  # each block's first slot in column j
+        p = out_offs[j]
+        for t in range(nt):
+            c = cnt[t, j]
+            cnt[t, j] = p
+            p += c
     out = np.empty(nbr.shape[0], dtype=np.int64)
-    for i in range(offs.shape[0] - 1):
-        for m in range(offs[i], offs[i + 1]):
-            j = nbr[m]
-            out[fill[j]] = i
-            fill[j] += 1
-    return cnt, out
+    for t in prange(nt):
+        for i in range(nrows * t // nt, nrows * (t + 1) // nt):
+            for m in range(offs[i], offs[i + 1]):
+                j = nbr[m]
+                out[cnt[t, j]] = i
+                cnt[t, j] += 1
+    return out_offs, out
 
 
 @njit(cache=True, parallel=True)
