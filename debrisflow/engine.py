@@ -44,7 +44,7 @@ from .numerics.local_step import explicit_sources, local_update
 from .numerics.neighbours import (ScanBuffer, build_grid, grid_frame, max_distance, neighbour_list, splice_rows,
                                   transpose)
 from .numerics.splitting import split
-from .numerics.surface import surface_speed, surface_terms
+from .numerics.surface import surface_speed, surface_terms, zero_non_finite
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
 from .records import MonitorRow, RunStats, Snapshot
 from .setup import Setup
@@ -227,11 +227,11 @@ class Engine:
             g = np.full(n, self.s.g)
             return Geometry(g, g, np.zeros((n, 2)), self._no_metric, np.ones(n), np.zeros((n, 2)), b["z"])
         # outside the DTM (a particle about to be removed): a flat bed there
-        zx, zy = np.nan_to_num(b["zx"]), np.nan_to_num(b["zy"])
+        zx, zy, zxx, zxy, zyy = b["zx"], b["zy"], b["zxx"], b["zxy"], b["zyy"]
+        zero_non_finite(zx, zy, zxx, zxy, zyy)
         cos, gn, gp = np.empty(n), np.empty(n), np.empty(n)
         gt, ginv = np.empty((n, 2)), np.empty((n, 3))
-        surface_terms(zx, zy, np.nan_to_num(b["zxx"]), np.nan_to_num(b["zxy"]), np.nan_to_num(b["zyy"]),
-                      vel, n, self.s.g, self.s.curvature, cos, gn, gp, gt, ginv)
+        surface_terms(zx, zy, zxx, zxy, zyy, vel, n, self.s.g, self.s.curvature, cos, gn, gp, gt, ginv)
         return Geometry(gn, gp, gt, ginv, cos, np.column_stack([zx, zy]), b["z"])
 
     # ------------------------------------------------------------ evaluation

@@ -40,6 +40,18 @@ import math
 from numba import njit, prange
 
 
+@njit(cache=True)
+def zero_non_finite(a, b, c, d, e):
+    """In place: the non-finite entries of the five arrays (the bed's
+    derivatives where the DTM has none: outside it, next to NODATA) set to 0,
+    a flat bed there. Compiled: numpy.nan_to_num on each took 5 % of a step
+    of a 4,000-particle terrain run."""
+    for x in (a, b, c, d, e):
+        for i in range(x.shape[0]):
+            if not math.isfinite(x[i]):
+                x[i] = 0.0
+
+
 @njit(cache=True, parallel=True)
 def surface_terms(zx, zy, zxx, zxy, zyy, vel, n, g, curvature, cos_out, gn_out, gp_out, gt_out, ginv_out):
     """Per particle: cos(theta), the bed-normal gravity g_n (m/s^2, >= 0),
