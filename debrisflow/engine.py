@@ -879,7 +879,10 @@ def run(setup: Setup, observers: List = (), log=None) -> RunStats:
         numba.set_num_threads(previous_threads)
 
 
-SERIAL_BELOW = 4000  # particles: below this one thread beats the pool's start-up and contention
+# particles: below this one thread (the pool's start-up would outweigh the split). Measured
+# (benchmarks/results/threads.md, 2026-12-16): two threads are 1.1 times faster from 500
+# particles in 1D and 1.2 times from 256 in 2D, up to 1.8 at 8,000; 4,000 until then.
+SERIAL_BELOW = 250
 
 
 def choose_threads(setup: Setup) -> int:
