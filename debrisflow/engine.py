@@ -133,12 +133,16 @@ def keep_freed_memory() -> bool:
     memory for reuse, instead of mapping fresh pages for every array above
     its threshold (at most 32 MB by default) and unmapping them when freed.
     Each step allocates arrays of tens to hundreds of MB (the neighbour
-    lists, the scan's buffers, the packed rows of the sums), and fresh pages
-    are zeroed by the kernel on first touch, one fault at a time: 11 % of a
-    step at 100,000 particles on two threads, 8 % with two phases
-    (benchmarks/results/throughput.md, 2026-12-16). The price: memory freed
-    during a run stays with the process (the peak is the same) until exit
-    or up to HEAP_KEEP_UP_TO. Process-wide and idempotent; returns False
+    lists, the packed rows of the sums), and fresh pages are zeroed by the
+    kernel on first touch, one fault at a time. Measured at 100,000
+    particles per phase on two threads (benchmarks/throughput.py's
+    disordered dam break, 2026-12-16): 8 % of a step with two phases (0.857
+    -> 0.788 s) and 3 % with one (0.207 -> 0.201 s; the list scan keeps its
+    own buffer, neighbours.ScanBuffer). The price: freed memory stays with
+    the process, and the heap's holes raise the peak by 11 % with two
+    phases (4.2 -> 4.65 kB per particle) and 17 % with one (3.0 -> 3.5 kB);
+    memory is returned to the system only above HEAP_KEEP_UP_TO of free
+    heap top. Process-wide and idempotent; returns False
     (and does nothing) where the C library is not glibc."""
     try:
         libc = ctypes.CDLL(None)
