@@ -65,7 +65,7 @@ def _gather_kernel(k: int):
 def measure(n_target: int, repeats: int) -> dict:
     import numba
     import numpy as np
-    from throughput import JITTER, _sums_counter, case
+    from throughput import JITTER, _sums_counter, case, sums_per_solve
 
     from debrisflow.config.schema import Case
     from debrisflow.engine import NEWTON_MAXIT, NEWTON_TOL, Engine
@@ -96,22 +96,12 @@ def measure(n_target: int, repeats: int) -> dict:
         eng.advance(ev, eng.dt_cfl(ev))
     builds_per_step = len(builds) / steps
     eng._neighbours = orig
-    count = _sums_counter()  # one more step: each Newton solve replayed by the counter before it runs
-    solves = []
-    heights_kernel = sph.summation_heights
 
-    def counted(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, *rest):
-        per = np.zeros(nreal, dtype=np.int64)
-        count(pos, V, l.copy(), l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, per)
-        solves.append(float(per.mean()))
-        return heights_kernel(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, *rest)
-
-    sph.summation_heights = counted
-    try:
+    def one_step():
         ev = eng.evaluate(eng.pos, eng.vel)
         eng.advance(ev, eng.dt_cfl(ev))
-    finally:
-        sph.summation_heights = heights_kernel
+
+    solves = sums_per_solve(_sums_counter(), one_step)  # one more step, its solves counted
     ev = eng.evaluate(eng.pos, eng.vel)
     e, s = ev[k], eng.s
     n = e.n
@@ -159,7 +149,7 @@ def measure(n_target: int, repeats: int) -> dict:
                 ts.append(time.perf_counter() - t0)
             res.setdefault(name, {})[threads] = 1e9 * float(np.median(ts)) / nbr.size  # ns per list entry
     return {"particles": n, "entries_per_row": entries, "pairs_in_support_per_row": inside,
-            "sums_per_solve": float(np.mean(solves)), "evaluations_per_step": len(eng.b_tab),
+            "sums_per_solve": solves, "evaluations_per_step": len(eng.b_tab),
             "builds_per_step": builds_per_step, "ns_per_entry": res, "repeats": repeats}
 
 

@@ -94,6 +94,31 @@ def _sums_counter():
     return count
 
 
+def sums_per_solve(count, step):
+    """Run ``step()`` with each Newton solve of the heights replayed first by
+    ``count`` (from _sums_counter); the mean neighbour sums per solve (None
+    if it made none)."""
+    import numpy as np
+
+    from debrisflow.numerics import sph
+
+    solves = []
+    heights = sph.summation_heights
+
+    def counted(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, *rest):
+        out = np.zeros(nreal, dtype=np.int64)
+        count(pos, V, l.copy(), l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, out)
+        solves.append(float(out.mean()))
+        return heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, *rest)
+
+    sph.summation_heights = counted
+    try:
+        step()
+    finally:
+        sph.summation_heights = heights
+    return float(np.mean(solves)) if solves else None
+
+
 def one(n_target: int, phases: int, threads: int, steps: int, layout: str) -> dict:
     """Run in this process and return the measurements."""
     import numba
@@ -101,7 +126,6 @@ def one(n_target: int, phases: int, threads: int, steps: int, layout: str) -> di
 
     from debrisflow.config.schema import Case
     from debrisflow.engine import Engine, StageClock
-    from debrisflow.numerics import sph
     from debrisflow.setup import lower
 
     numba.set_num_threads(threads)
@@ -132,25 +156,12 @@ def one(n_target: int, phases: int, threads: int, steps: int, layout: str) -> di
     wall = time.perf_counter() - t0
     stages = {k: v / steps for k, v in eng.clock.total.items()}
     peak = rss_mb()
-    solves = []  # one more step, untimed: each Newton solve replayed by the counter before it runs
-    heights = sph.summation_heights
-
-    def counted(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, *rest):
-        out = np.zeros(nreal, dtype=np.int64)
-        count(pos, V, l.copy(), l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, out)
-        solves.append(float(out.mean()))
-        return heights(pos, V, l, l_cap, l_list, nreal, offs, nbr, kernel, dim, eta, tol, maxit, *rest)
-
-    sph.summation_heights = counted
-    try:
-        advance(eng, 1)
-    finally:
-        sph.summation_heights = heights
+    solves = sums_per_solve(count, lambda: advance(eng, 1))  # one more step, untimed
     return {"target": n_target, "phases": phases, "threads": threads, "layout": layout, "particles": n,
             "steps": steps, "wall_s": wall, "per_step_s": wall / steps, "updates_per_s": n * steps / wall,
             "ns_per_particle_step": 1e9 * wall / (n * steps),
             "stages_per_step_s": stages,
-            "sums_per_solve": float(np.mean(solves)) if solves else None,
+            "sums_per_solve": solves,
             "peak_rss_mb": peak, "rss_above_base_mb": peak - base,
             "bytes_per_particle": (peak - base) * 1024 * 1024 / n}
 
