@@ -883,19 +883,21 @@ def run(setup: Setup, observers: List = (), log=None) -> RunStats:
         numba.set_num_threads(previous_threads)
 
 
-# particles: below this one thread (the pool's start-up would outweigh the split). Measured
-# (benchmarks/results/threads.md, 2026-12-16): two threads are 1.1 times faster from 500
-# particles in 1D and 1.2 times from 256 in 2D, up to 1.8 at 8,000; 4,000 until then.
-SERIAL_BELOW = 250
+# particles (all phases): below these one thread, by dimension. Numba's threads wait
+# passively (debrisflow/__init__.py), so a parallel region costs a wake-up, which small
+# runs cannot repay. Measured (benchmarks/results/threads.md, 2026-12-16): two threads
+# against one 0.73-0.89 in 1D up to 2,000 particles (V5), 0.95 at 256 in 2D, 1.12 at 512,
+# 1.27-1.42 at 1,000-2,000 and 1.6-1.7 at 4,000-8,000. (4,000 in both until then.)
+SERIAL_BELOW = {1: 4000, 2: 500}
 
 
 def choose_threads(setup: Setup) -> int:
-    """numerics.threads if set, else one thread for small runs and all cores otherwise."""
+    """numerics.threads if set, else one thread for small runs (SERIAL_BELOW) and all cores otherwise."""
     pool = numba.config.NUMBA_NUM_THREADS
     if setup.threads > 0:
         return max(1, min(setup.threads, pool))
     n = sum(p.n for p in setup.phases.values())
-    return 1 if n < SERIAL_BELOW else pool
+    return 1 if n < SERIAL_BELOW[setup.dim] else pool
 
 
 def _run(setup: Setup, observers) -> RunStats:

@@ -574,7 +574,7 @@ class Numerics(Strict):
         True, description="Scale initial volumes so the summed height equals the intended one on the lattice. Default true."
     )
     threads: int = Field(
-        0, ge=0, description="Numba threads; 0 = automatic (one below 250 particles, else all cores). Default 0."
+        0, ge=0, description="Numba threads; 0 = automatic (one below 500 particles in 2D and 4,000 in 1D, else all cores). Default 0."
     )
 
     @field_validator("cfl")
