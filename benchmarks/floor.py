@@ -71,7 +71,7 @@ def measure(n_target: int, repeats: int) -> dict:
     from debrisflow.engine import NEWTON_MAXIT, NEWTON_TOL, Engine
     from debrisflow.numerics import sph
     from debrisflow.numerics.kernels import SUPPORT
-    from debrisflow.numerics.neighbours import neighbour_list
+    from debrisflow.numerics.neighbours import build_grid, grid_frame, neighbour_list
     from debrisflow.setup import lower
 
     eng = Engine(lower(Case.model_validate(case(n_target, 1))))
@@ -118,8 +118,6 @@ def measure(n_target: int, repeats: int) -> dict:
     out = np.empty(n)
     est = np.diff(offs)
     rad = eng._search_radius(k)
-    from debrisflow.numerics.neighbours import build_grid, grid_frame
-
     grid = build_grid(e.pos, rad, *grid_frame([e.pos], [rad]))
 
     def heights():

@@ -223,17 +223,25 @@ def cross_interpolate(pos_a, l_a, nreal_a, pos_b, V_b, h_b, l_b, offs, nbr, kern
 
 
 @njit(cache=True, inline="always")
+def _field_sums(acc, w, dx, dy, vx, vy):
+    """acc (sum w v_x, sum w v_y, sum w v_x dx, .. v_x dy, .. v_y dx, .. v_y dy)
+    with one more neighbour of weight w at (dx, dy) with velocity (vx, vy)."""
+    return (acc[0] + w * vx, acc[1] + w * vy, acc[2] + w * vx * dx, acc[3] + w * vx * dy,
+            acc[4] + w * vy * dx, acc[5] + w * vy * dy)
+
+
+@njit(cache=True, inline="always")
 def _fit_sums(i, pos_a, l_a, pk, offs, nbr, kernel, dim):
     """interp_velocity's weighted sums for particle i of a (rows of pk as
-    there): sum w, sum w dx, sum w dy, sum w dx^2, sum w dx dy, sum w dy^2,
-    then per field sum w v_x, sum w v_y, sum w v_x dx, .. v_x dy, .. v_y dx,
-    .. v_y dy. No branch (the loop vectorises): w = 0 beyond the support."""
+    there): the geometry (sum w, sum w dx, sum w dy, sum w dx^2, sum w dx dy,
+    sum w dy^2) and, per velocity field, the sums of :func:`_field_sums`.
+    No branch (the loop vectorises): w = 0 beyond the support."""
     xi = pos_a[i, 0]
     yi = pos_a[i, 1]
     li = l_a[i]
     s0 = s1x = s1y = sxx = sxy = syy = 0.0
-    f0x = f0y = gxx = gxy = gyx = gyy = 0.0
-    h0x = h0y = hxx = hxy = hyx = hyy = 0.0
+    f = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    u = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for m in range(offs[i], offs[i + 1]):
         k = nbr[m]
         dx = pk[k, 0] - xi
@@ -245,23 +253,9 @@ def _fit_sums(i, pos_a, l_a, pk, offs, nbr, kernel, dim):
         sxx += w * dx * dx
         sxy += w * dx * dy
         syy += w * dy * dy
-        vx = pk[k, 4]
-        vy = pk[k, 5]
-        f0x += w * vx
-        f0y += w * vy
-        gxx += w * vx * dx
-        gxy += w * vx * dy
-        gyx += w * vy * dx
-        gyy += w * vy * dy
-        ux = pk[k, 6]
-        uy = pk[k, 7]
-        h0x += w * ux
-        h0y += w * uy
-        hxx += w * ux * dx
-        hxy += w * ux * dy
-        hyx += w * uy * dx
-        hyy += w * uy * dy
-    return s0, s1x, s1y, sxx, sxy, syy, f0x, f0y, gxx, gxy, gyx, gyy, h0x, h0y, hxx, hxy, hyx, hyy
+        f = _field_sums(f, w, dx, dy, pk[k, 4], pk[k, 5])
+        u = _field_sums(u, w, dx, dy, pk[k, 6], pk[k, 7])
+    return (s0, s1x, s1y, sxx, sxy, syy) + f + u
 
 
 @njit(cache=True, inline="always")
