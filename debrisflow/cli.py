@@ -2,6 +2,7 @@
 
     debrisflow init case.yaml                 write a commented template case
     debrisflow run case.yaml --set time.end=2 run it
+    debrisflow run cases/*.yaml --jobs 2      run a batch, two at a time
     debrisflow postprocess results/           redo the report and plots
 
 Exit codes: 0 success; 1 the run failed; 2 bad input (case file, override,
@@ -63,22 +64,37 @@ def _root(
 # ---------------------------------------------------------------------- run
 @app.command()
 def run(
-    case: pathlib.Path = typer.Argument(..., metavar="CASE", help="The case file (YAML).", show_default=False),
+    cases: List[pathlib.Path] = typer.Argument(
+        ..., metavar="CASE...", help="The case file(s) (YAML). Several: validated first, then run as a batch.",
+        show_default=False,
+    ),
     set_: Optional[List[str]] = typer.Option(
         None, "--set", "-s", metavar="KEY=VALUE",
         help="Override a case value, e.g. --set time.end=2 --set numerics.particle_spacing=0.05 "
-        "--set initial.0.height=3 (repeatable; values are YAML).",
+        "--set initial.0.height=3 (repeatable; values are YAML; applied to every case).",
     ),
     output: Optional[pathlib.Path] = typer.Option(
         None, "--output", "-o", help="Output directory (default: output.directory of the case, "
-        "relative to the case file).",
+        "relative to the case file). With several cases: a parent directory, each case writing to "
+        "OUTPUT/<case file name>.",
+    ),
+    jobs: int = typer.Option(
+        1, "--jobs", "-j", min=1, help="Cases run at once, each in its own worker process on its share "
+        "of the cores (a case with numerics.threads: 0 gets cores // jobs threads).",
+    ),
+    summary: Optional[pathlib.Path] = typer.Option(
+        None, "--summary", metavar="FILE.csv", help="Write a table of every case (status, times, runout, "
+        "travel angle, deposit, maxima) as CSV.",
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
 ) -> None:
-    """Run a case and write its results, report and plots."""
+    """Run a case (or several) and write its results, report and plots."""
     from debrisflow.config.loader import CaseError
 
     overrides = list(set_ or [])
+    if len(cases) > 1 or summary is not None:
+        _run_batch(cases, overrides, output, jobs, summary, quiet)
+    case = cases[0]
     loaded = None
     try:
         from debrisflow import api
@@ -102,6 +118,44 @@ def run(
         raise typer.Exit(EXIT_OK)
     _err("\n".join(lines))
     raise typer.Exit(EXIT_INTERRUPTED if status == "interrupted" else EXIT_FAILED)
+
+
+def _run_batch(cases, overrides, output, jobs, summary, quiet) -> None:
+    """``run`` with several cases (debrisflow/batch.py): exit 0 if every case
+    ended well, 1 if one did not, 2 if a case file is bad (nothing run), 130
+    after a Ctrl-C."""
+    from debrisflow import batch
+    from debrisflow.config.loader import CaseError
+
+    try:
+        items = batch.plan(cases, overrides, output, jobs)
+    except CaseError as exc:
+        _err(str(exc))
+        raise typer.Exit(EXIT_BAD_INPUT)
+    total = len(items)
+    jobs = min(jobs, total)
+    typer.echo(f"{total} case(s), {jobs} at a time" + (f" on {batch.available_cores()} cores" if jobs > 1 else ""))
+
+    finished = []
+
+    def on_done(i, row):
+        finished.append(i)
+        line = batch.status_line(len(finished) - 1, total, row)
+        (typer.echo if row["status"] in batch.OK_STATUSES else _err)(line)
+
+    res = batch.run_batch(items, jobs=jobs, progress=not quiet and jobs == 1, on_done=on_done)
+    counts = ", ".join(f"{n} {s}" for s in ("complete", "stopped_at_rest", "failed", "interrupted", batch.NOT_RUN)
+                       if (n := res.count(s)))
+    typer.echo(f"{total} case(s) in {res.wall_s:.1f} s: {counts}")
+    if summary is not None:
+        try:
+            typer.echo(f"summary: {batch.write_summary(res.rows, summary)}")
+        except OSError as exc:
+            _err(f"cannot write the summary {summary}: {exc.strerror or exc}")
+            raise typer.Exit(EXIT_FAILED)
+    if res.interrupted:
+        raise typer.Exit(EXIT_INTERRUPTED)
+    raise typer.Exit(EXIT_OK if res.ok else EXIT_FAILED)
 
 
 # --------------------------------------------------------------------- init

@@ -1,0 +1,281 @@
+"""Many cases in one command: ``debrisflow run a.yaml b.yaml ... [--jobs N]``.
+
+Hazard mapping runs hundreds of scenarios. Started as one ``debrisflow run``
+per case, each pays Python's imports and the load of Numba's compiled
+kernels, 2 to 4.5 s on this machine (benchmarks/results/startup.md), and
+cases run side by side share the cores badly unless each is given one
+thread by hand. One command for all of them:
+
+* every case file is loaded and validated first, with the same ``--set``
+  overrides: a mistake in the 57th file is reported (with every other one)
+  before the first case runs, and nothing is run;
+* two cases that would write to the same output directory are refused the
+  same way (the second would replace the first one's results);
+* the cases then run one after another in this process (``jobs`` 1), or in
+  ``jobs`` worker processes that each load the engine once and take the
+  next case when one ends. The cores are shared out: a case left at
+  ``numerics.threads: 0`` (automatic) runs on ``cores // jobs`` threads,
+  set as the override ``numerics.threads=K`` and recorded as such in its
+  results;
+* a failed case does not stop the others; each case's results follow the
+  rules of a single run (api.run_case), and a Ctrl-C marks the running
+  ones incomplete and starts no more;
+* one line per case as it ends, and on request a summary table (CSV) of
+  every case: status, times, runout, travel angle, deposit, maxima.
+
+The saving is measured by benchmarks/batch.py (benchmarks/results/batch.md).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import pathlib
+import signal
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Optional, Sequence
+
+from debrisflow.config.loader import CaseError, load_case
+
+#: The summary table's columns (``--summary``), in order. Units in the names;
+#: empty where a case has no such value (no DTM: no travel angle, deposit or
+#: maxima rasters; a failed run: no report).
+COLUMNS = ("case", "status", "wall_s", "engine_s", "steps", "end_time_s", "particles", "runout_m",
+           "travel_angle_deg", "deposit_volume_m3", "inundated_area_m2", "max_flow_depth_m",
+           "max_velocity_m_s", "output", "message")
+
+OK_STATUSES = ("complete", "stopped_at_rest")
+NOT_RUN = "not_run"
+
+
+@dataclass
+class Item:
+    """One case of a batch: its file, the overrides it runs with, where it writes."""
+
+    path: pathlib.Path
+    overrides: List[str]
+    output: pathlib.Path
+    label: str
+
+
+@dataclass
+class BatchResult:
+    rows: List[dict] = field(default_factory=list)
+    wall_s: float = 0.0
+    interrupted: bool = False
+
+    def count(self, status: str) -> int:
+        return sum(r["status"] == status for r in self.rows)
+
+    @property
+    def ok(self) -> bool:
+        return all(r["status"] in OK_STATUSES for r in self.rows)
+
+
+def available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        return os.cpu_count() or 1
+
+
+def plan(paths: Sequence[os.PathLike], overrides: Sequence[str] = (), output: Optional[os.PathLike] = None,
+         jobs: int = 1, cores: Optional[int] = None) -> List[Item]:
+    """Load and validate every case; raise one CaseError naming every bad
+    file and every output directory claimed twice. ``output``: a parent
+    directory, each case writing to ``output/<case file name without .yaml>``
+    (default: each case's ``output.directory``)."""
+    if jobs < 1:
+        raise CaseError(f"--jobs {jobs}: the number of cases run at once must be at least 1")
+    cores = cores or available_cores()
+    threads = max(1, cores // jobs)
+    problems: List[str] = []
+    items: List[Item] = []
+    for p in paths:
+        path = pathlib.Path(p)
+        try:
+            loaded = load_case(path, list(overrides))
+        except CaseError as exc:
+            problems.append(str(exc))
+            continue
+        out = (pathlib.Path(output).expanduser() / path.stem) if output is not None else loaded.output_dir
+        extra = [f"numerics.threads={threads}"] if jobs > 1 and loaded.case.numerics.threads == 0 else []
+        items.append(Item(path=path, overrides=list(overrides) + extra, output=out.resolve(),
+                          label=loaded.case.title or path.stem))
+    claimed: Dict[pathlib.Path, pathlib.Path] = {}
+    for it in items:
+        first = claimed.setdefault(it.output, it.path)
+        if first is not it.path:
+            how = ("they have the same file name under --output" if output is not None
+                   else "give each its own output.directory, or use --output DIR to write each to DIR/<file name>")
+            problems.append(f"{first} and {it.path} would both write to {it.output} ({how})")
+    if problems:
+        raise CaseError(f"{len(problems)} problem(s) in the {len(paths)} case file(s); nothing was run:\n\n"
+                        + "\n\n".join(problems))
+    return items
+
+
+def _summary_fields(result) -> dict:
+    """The summary columns a finished run fills from its stats and report."""
+    st = result.stats
+    rep = result.report or {}
+    runouts = [p.get("runout_m") for p in (rep.get("phases") or {}).values() if isinstance(p, dict)]
+    runouts = [r for r in runouts if r is not None]
+    terrain = rep.get("terrain") or {}
+    maxima = terrain.get("maxima") or {}
+    return {
+        "engine_s": st.wall_time,
+        "steps": st.steps,
+        "end_time_s": st.end_time,
+        "particles": sum(st.particles.values()) if st.particles else None,
+        "runout_m": max(runouts) if runouts else None,
+        "travel_angle_deg": (terrain.get("runout") or {}).get("travel_angle_deg"),
+        "deposit_volume_m3": (terrain.get("deposit") or {}).get("volume_m3"),
+        "inundated_area_m2": terrain.get("inundated_area_m2"),
+        "max_flow_depth_m": maxima.get("flow_depth_m"),
+        "max_velocity_m_s": maxima.get("velocity_m_s"),
+    }
+
+
+def run_one(item: Item, progress: bool = False) -> dict:
+    """Run one case of the batch; never raises: a row of the summary table."""
+    from debrisflow import api
+
+    t0 = time.perf_counter()
+    row = {"case": str(item.path), "output": str(item.output), "message": ""}
+    try:
+        loaded = api.load_case(item.path, item.overrides)
+        result = api.run_case(loaded, output=item.output, progress=progress)
+    except CaseError as exc:  # found only at run time: an unreadable DTM, an output directory in use
+        row.update(status="failed", message=str(exc))
+    except KeyboardInterrupt:
+        row.update(status="interrupted", message="interrupted (Ctrl-C): results marked incomplete")
+    except Exception as exc:  # noqa: BLE001 - run_case reports engine failures itself; anything else lands here
+        row.update(status="failed", message=f"{type(exc).__name__}: {exc}")
+    else:
+        row.update(status=result.status, message=result.message or "", **_summary_fields(result))
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+_STOP = None  # in a worker: the batch's event "interrupted, start no more cases"
+
+
+def _worker_init(stop) -> None:
+    """A worker ignores Ctrl-C while it waits for a case (the parent stops the batch)."""
+    global _STOP
+    _STOP = stop
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _worker_run(item: Item) -> dict:
+    """In a worker: Ctrl-C interrupts the case being run (it is marked
+    incomplete); a case handed over after the batch was interrupted (the
+    pool queues one ahead) is not started."""
+    if _STOP is not None and _STOP.is_set():
+        return _not_run(item)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return run_one(item, progress=False)
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _not_run(item: Item) -> dict:
+    return {"case": str(item.path), "output": str(item.output), "status": NOT_RUN,
+            "message": "not started (the batch was interrupted)"}
+
+
+def run_batch(items: Sequence[Item], jobs: int = 1, progress: bool = False,
+              on_done: Optional[Callable[[int, dict], None]] = None) -> BatchResult:
+    """Run the planned cases, ``jobs`` at a time; ``on_done(index, row)`` as each ends.
+
+    Rows come back in the order of ``items``. After a Ctrl-C the cases not
+    started are rows with status ``not_run``, and ``interrupted`` is set."""
+    t0 = time.perf_counter()
+    rows: List[Optional[dict]] = [None] * len(items)
+    res = BatchResult()
+
+    def done(i, row):
+        rows[i] = row
+        if on_done is not None:
+            on_done(i, row)
+
+    if jobs <= 1 or len(items) <= 1:
+        for i, item in enumerate(items):
+            row = run_one(item, progress=progress)
+            done(i, row)
+            if row["status"] == "interrupted":
+                res.interrupted = True
+                break
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        ctx = multiprocessing.get_context("spawn")  # no fork of a process that may hold OpenMP threads
+        stop = ctx.Event()
+        with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=ctx,
+                                 initializer=_worker_init, initargs=(stop,)) as pool:
+            futures = {pool.submit(_worker_run, item): i for i, item in enumerate(items)}
+            try:
+                for f in as_completed(futures):
+                    done(futures[f], f.result())
+            except KeyboardInterrupt:
+                res.interrupted = True
+                stop.set()
+                for f in futures:
+                    f.cancel()
+                for f, i in futures.items():  # the running ones got the Ctrl-C too: they mark their results
+                    if rows[i] is None and not f.cancelled():
+                        try:
+                            done(i, f.result())
+                        except Exception as exc:  # noqa: BLE001 - a worker that died
+                            done(i, {"case": str(items[i].path), "output": str(items[i].output),
+                                     "status": "failed", "message": f"worker lost: {exc}"})
+    for i, item in enumerate(items):
+        if rows[i] is None:
+            rows[i] = _not_run(item)
+    if any(r["status"] == "interrupted" for r in rows):
+        res.interrupted = True
+    res.rows = list(rows)
+    res.wall_s = time.perf_counter() - t0
+    return res
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+def summary_csv(rows: Sequence[dict]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    for r in rows:
+        w.writerow([_cell(r.get(c)) for c in COLUMNS])
+    return buf.getvalue()
+
+
+def write_summary(rows: Sequence[dict], path: os.PathLike) -> pathlib.Path:
+    """The summary table as CSV, written atomically (a temporary file, then rename)."""
+    from debrisflow.io import atomic
+
+    target = pathlib.Path(path)
+    with atomic.replacing(target) as tmp:
+        tmp.write_text(summary_csv(rows), encoding="utf-8")
+    return target
+
+
+def status_line(index: int, total: int, row: dict) -> str:
+    """``[2/6] complete   12.3 s  cases/a.yaml -> runs/a`` (+ the message of a run that did not end well)."""
+    wall = row.get("wall_s")
+    t = f"{wall:7.1f} s" if wall is not None else " " * 9
+    line = f"[{index + 1}/{total}] {row['status']:<15} {t}  {row['case']} -> {row['output']}"
+    if row["status"] not in OK_STATUSES and row.get("message"):
+        line += f"\n    {row['message']}"
+    return line
