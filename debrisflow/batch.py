@@ -183,6 +183,12 @@ def _worker_run(item: Item) -> dict:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _lost(item: Item, exc: BaseException) -> dict:
+    return {"case": str(item.path), "output": str(item.output), "status": "failed",
+            "message": f"the worker process running it died ({type(exc).__name__}: {exc}); "
+                       "its results, if any, are marked incomplete (snapshots.partial.h5)"}
+
+
 def _not_run(item: Item) -> dict:
     return {"case": str(item.path), "output": str(item.output), "status": NOT_RUN,
             "message": "not started (the batch was interrupted)"}
@@ -221,7 +227,11 @@ def run_batch(items: Sequence[Item], jobs: int = 1, progress: bool = False,
             futures = {pool.submit(_worker_run, item): i for i, item in enumerate(items)}
             try:
                 for f in as_completed(futures):
-                    done(futures[f], f.result())
+                    try:
+                        row = f.result()
+                    except Exception as exc:  # noqa: BLE001 - the worker died (BrokenProcessPool): its case failed
+                        row = _lost(items[futures[f]], exc)
+                    done(futures[f], row)
             except KeyboardInterrupt:
                 res.interrupted = True
                 stop.set()
@@ -232,8 +242,7 @@ def run_batch(items: Sequence[Item], jobs: int = 1, progress: bool = False,
                         try:
                             done(i, f.result())
                         except Exception as exc:  # noqa: BLE001 - a worker that died
-                            done(i, {"case": str(items[i].path), "output": str(items[i].output),
-                                     "status": "failed", "message": f"worker lost: {exc}"})
+                            done(i, _lost(items[i], exc))
     for i, item in enumerate(items):
         if rows[i] is None:
             rows[i] = _not_run(item)

@@ -65,7 +65,7 @@ def _root(
 @app.command()
 def run(
     cases: List[pathlib.Path] = typer.Argument(
-        ..., metavar="CASE...", help="The case file(s) (YAML). Several: validated first, then run as a batch.",
+        ..., metavar="CASE", help="The case file(s) (YAML). Several: validated first, then run as a batch.",
         show_default=False,
     ),
     set_: Optional[List[str]] = typer.Option(
