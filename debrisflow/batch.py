@@ -57,7 +57,6 @@ class Item:
     path: pathlib.Path
     overrides: List[str]
     output: pathlib.Path
-    label: str
 
 
 @dataclass
@@ -84,9 +83,10 @@ def available_cores() -> int:
 def plan(paths: Sequence[os.PathLike], overrides: Sequence[str] = (), output: Optional[os.PathLike] = None,
          jobs: int = 1, cores: Optional[int] = None) -> List[Item]:
     """Load and validate every case; raise one CaseError naming every bad
-    file and every output directory claimed twice. ``output``: a parent
-    directory, each case writing to ``output/<case file name without .yaml>``
-    (default: each case's ``output.directory``)."""
+    file and every output directory claimed twice. ``output``: with several
+    cases a parent directory, each case writing to ``output/<case file name
+    without .yaml>``; with one, its output directory (default: each case's
+    ``output.directory``)."""
     if jobs < 1:
         raise CaseError(f"--jobs {jobs}: the number of cases run at once must be at least 1")
     cores = cores or available_cores()
@@ -100,10 +100,12 @@ def plan(paths: Sequence[os.PathLike], overrides: Sequence[str] = (), output: Op
         except CaseError as exc:
             problems.append(str(exc))
             continue
-        out = (pathlib.Path(output).expanduser() / path.stem) if output is not None else loaded.output_dir
+        if output is None:
+            out = loaded.output_dir
+        else:  # one case: OUTPUT itself, as for a single run
+            out = pathlib.Path(output).expanduser() / (path.stem if len(paths) > 1 else "")
         extra = [f"numerics.threads={threads}"] if jobs > 1 and loaded.case.numerics.threads == 0 else []
-        items.append(Item(path=path, overrides=list(overrides) + extra, output=out.resolve(),
-                          label=loaded.case.title or path.stem))
+        items.append(Item(path=path, overrides=list(overrides) + extra, output=out.resolve()))
     claimed: Dict[pathlib.Path, pathlib.Path] = {}
     for it in items:
         first = claimed.setdefault(it.output, it.path)

@@ -81,6 +81,10 @@ def test_jobs_share_the_cores_among_automatic_cases(tmp_path):
     assert items[1].overrides == ["time.end=0.5"]  # the case's own choice stands
     assert batch.plan([auto], jobs=3, cores=2)[0].overrides == ["numerics.threads=1"]
     assert batch.plan([auto], jobs=1, cores=2)[0].overrides == []
+    # --output: a parent folder for several cases, the output itself for one (as for a single run)
+    assert [i.output for i in batch.plan([auto, fixed], output=tmp_path / "o")] == [tmp_path / "o/auto",
+                                                                                   tmp_path / "o/fixed"]
+    assert batch.plan([auto], output=tmp_path / "o")[0].output == tmp_path / "o"
     with pytest.raises(CaseError, match="at least 1"):
         batch.plan([auto], jobs=0)
 
