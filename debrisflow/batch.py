@@ -48,6 +48,7 @@ COLUMNS = ("case", "status", "wall_s", "engine_s", "steps", "end_time_s", "parti
 
 OK_STATUSES = ("complete", "stopped_at_rest")
 NOT_RUN = "not_run"
+PENDING = "pending"  # in a summary written while the batch runs
 
 
 @dataclass
@@ -90,6 +91,7 @@ def plan(paths: Sequence[os.PathLike], overrides: Sequence[str] = (), output: Op
     if jobs < 1:
         raise CaseError(f"--jobs {jobs}: the number of cases run at once must be at least 1")
     cores = cores or available_cores()
+    jobs = min(jobs, max(1, len(paths)))  # never more at once than there are cases
     threads = max(1, cores // jobs)
     problems: List[str] = []
     items: List[Item] = []
@@ -253,6 +255,13 @@ def run_batch(items: Sequence[Item], jobs: int = 1, progress: bool = False,
     res.rows = list(rows)
     res.wall_s = time.perf_counter() - t0
     return res
+
+
+def rows_so_far(items: Sequence[Item], done: Dict[int, dict]) -> List[dict]:
+    """The summary's rows while a batch runs: the cases ended so far, the
+    others with status ``pending``."""
+    return [done.get(i) or {"case": str(it.path), "output": str(it.output), "status": PENDING, "message": ""}
+            for i, it in enumerate(items)]
 
 
 def _cell(v) -> str:

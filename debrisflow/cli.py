@@ -136,23 +136,31 @@ def _run_batch(cases, overrides, output, jobs, summary, quiet) -> None:
     jobs = min(jobs, total)
     typer.echo(f"{total} case(s), {jobs} at a time" + (f" on {batch.available_cores()} cores" if jobs > 1 else ""))
 
-    finished = []
+    done = {}
+
+    def write_summary(rows) -> bool:
+        try:
+            batch.write_summary(rows, summary)
+            return True
+        except OSError as exc:
+            _err(f"cannot write the summary {summary}: {exc.strerror or exc}")
+            return False
 
     def on_done(i, row):
-        finished.append(i)
-        line = batch.status_line(len(finished) - 1, total, row)
+        done[i] = row
+        line = batch.status_line(len(done) - 1, total, row)
         (typer.echo if row["status"] in batch.OK_STATUSES else _err)(line)
+        if summary is not None:  # rewritten as each case ends: a batch killed hard keeps what it did
+            write_summary(batch.rows_so_far(items, done))
 
     res = batch.run_batch(items, jobs=jobs, progress=not quiet and jobs == 1, on_done=on_done)
     counts = ", ".join(f"{n} {s}" for s in ("complete", "stopped_at_rest", "failed", "interrupted", batch.NOT_RUN)
                        if (n := res.count(s)))
     typer.echo(f"{total} case(s) in {res.wall_s:.1f} s: {counts}")
     if summary is not None:
-        try:
-            typer.echo(f"summary: {batch.write_summary(res.rows, summary)}")
-        except OSError as exc:
-            _err(f"cannot write the summary {summary}: {exc.strerror or exc}")
-            raise typer.Exit(EXIT_FAILED)
+        if not write_summary(res.rows):
+            raise typer.Exit(EXIT_INTERRUPTED if res.interrupted else EXIT_FAILED)
+        typer.echo(f"summary: {summary}")
     if res.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
     raise typer.Exit(EXIT_OK if res.ok else EXIT_FAILED)

@@ -79,7 +79,9 @@ def test_jobs_share_the_cores_among_automatic_cases(tmp_path):
     items = batch.plan([auto, fixed], ["time.end=0.5"], jobs=2, cores=4)
     assert items[0].overrides == ["time.end=0.5", "numerics.threads=2"]
     assert items[1].overrides == ["time.end=0.5"]  # the case's own choice stands
-    assert batch.plan([auto], jobs=3, cores=2)[0].overrides == ["numerics.threads=1"]
+    assert batch.plan([auto, fixed], jobs=3, cores=4)[0].overrides == ["numerics.threads=2"]  # 2 at a time
+    assert batch.plan([auto, fixed], jobs=3, cores=2)[0].overrides == ["numerics.threads=1"]
+    assert batch.plan([auto], jobs=3, cores=2)[0].overrides == []  # one case: nothing to share
     assert batch.plan([auto], jobs=1, cores=2)[0].overrides == []
     # --output: a parent folder for several cases, the output itself for one (as for a single run)
     assert [i.output for i in batch.plan([auto, fixed], output=tmp_path / "o")] == [tmp_path / "o/auto",
@@ -102,7 +104,7 @@ def test_a_batch_gives_the_single_runs_answers_and_survives_a_failure(tmp_path, 
     assert result.exit_code == 1, result.output
     assert "3 case(s) in" in result.stdout and "2 complete, 1 failed" in result.stdout
     assert "failed" in result.stderr and "reached time.max_steps = 1" in result.stderr
-    rows = read_summary(summary)
+    rows = read_summary(summary)  # the final table: no case pending
     assert [rows[k]["status"] for k in ("a.yaml", "stops.yaml", "b.yaml")] == ["complete", "failed", "complete"]
     assert "reached time.max_steps = 1" in rows["stops.yaml"]["message"]
     assert (tmp_path / "runs/stops/snapshots.partial.h5").is_file()
@@ -150,6 +152,21 @@ def test_ctrl_c_marks_the_running_cases_and_starts_no_more(tmp_path):
         with h5py.File(p) as f:
             assert f.attrs["status"] == "interrupted"
     assert not (tmp_path / "runs/c").exists()
+
+
+def test_the_summary_while_a_batch_runs(tmp_path):
+    """The summary is rewritten as each case ends, the others ``pending``:
+    a batch killed hard keeps the table of what it did."""
+    items = batch.plan([case_file(tmp_path, n) for n in ("a", "b")], QUICK[1:])
+    seen = []
+
+    def on_done(i, row):
+        path = batch.write_summary(batch.rows_so_far(items, {i: row}), tmp_path / "s.csv")
+        seen.append({k: r["status"] for k, r in read_summary(path).items()})
+
+    res = batch.run_batch(items, on_done=on_done)
+    assert res.ok and seen == [{"a.yaml": "complete", "b.yaml": "pending"},
+                               {"a.yaml": "pending", "b.yaml": "complete"}]
 
 
 def test_summary_and_status_lines():
