@@ -7,8 +7,9 @@ cases run side by side share the cores badly unless each is given one
 thread by hand. One command for all of them:
 
 * every case file is loaded and validated first, with the same ``--set``
-  overrides: a mistake in the 57th file is reported (with every other one)
-  before the first case runs, and nothing is run;
+  overrides, and the input files it names must exist: a mistake in the
+  57th file is reported (with every other one) before the first case runs,
+  and nothing is run;
 * two cases that would write to the same output directory are refused the
   same way (the second would replace the first one's results);
 * the cases then run one after another in this process (``jobs`` 1), or in
@@ -102,6 +103,10 @@ def plan(paths: Sequence[os.PathLike], overrides: Sequence[str] = (), output: Op
         except CaseError as exc:
             problems.append(str(exc))
             continue
+        missing = missing_inputs(loaded)
+        if missing:
+            problems.append(f"{path}: " + "; ".join(missing))
+            continue
         if output is None:
             out = loaded.output_dir
         else:  # one case: OUTPUT itself, as for a single run
@@ -119,6 +124,38 @@ def plan(paths: Sequence[os.PathLike], overrides: Sequence[str] = (), output: Op
         raise CaseError(f"{len(problems)} problem(s) in the {len(paths)} case file(s); nothing was run:\n\n"
                         + "\n\n".join(problems))
     return items
+
+
+#: Case fields that name an input file (relative to the case file) when they hold a string.
+FILE_FIELDS = ("file", "erodible_depth_file", "thickness", "h_s", "h_w", "porosity_file")
+
+
+def missing_inputs(loaded) -> List[str]:
+    """The input files a validated case names (DTM, release and erosion
+    rasters, GeoJSON) that do not exist: the one mistake validation leaves
+    to the run, found here before a batch starts (a file that exists but
+    cannot be read is still found by its run)."""
+    from pydantic import BaseModel
+
+    out: List[str] = []
+
+    def walk(node, where):
+        if isinstance(node, BaseModel):
+            for name in type(node).model_fields:
+                value = getattr(node, name)
+                here = f"{where}.{name}" if where else name
+                if name in FILE_FIELDS and isinstance(value, str):
+                    target = loaded.resolve(value)
+                    if not target.exists():
+                        out.append(f"{here} = {value!r}: no such file ({target})")
+                else:
+                    walk(value, here)
+        elif isinstance(node, (list, tuple)):
+            for i, v in enumerate(node):
+                walk(v, f"{where}[{i}]")
+
+    walk(loaded.case, "")
+    return out
 
 
 def _summary_fields(result) -> dict:

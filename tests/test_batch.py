@@ -72,6 +72,34 @@ def test_two_cases_may_not_write_to_one_directory(tmp_path):
     assert not (tmp_path / "shared").exists() and not (tmp_path / "out").exists()
 
 
+def test_missing_input_files_are_found_before_anything_runs(tmp_path):
+    """A DTM or a release raster that does not exist (validation leaves files
+    to the run): reported with the case, the field and the resolved path."""
+    good = case_file(tmp_path, "good")
+    dtm = tmp_path / "dtm.yaml"
+    dtm.write_text("""dimension: 2
+bed: {type: dtm, file: terrain/dem.tif}
+phases:
+  solid: {density: 2000}
+  fluid: {density: 1000}
+initial:
+  - region: {shape: raster, thickness: release.asc}
+    porosity: 0.3
+numerics: {particle_spacing: 1.0}
+time: {end: 1.0}
+output: {directory: runs/dtm}
+""")
+    result = invoke("run", good, dtm)
+    assert result.exit_code == 2
+    assert (f"{dtm}: bed.file = 'terrain/dem.tif': no such file ({tmp_path / 'terrain/dem.tif'}); "
+            f"initial[0].region.thickness = 'release.asc': no such file ({tmp_path / 'release.asc'})") in result.stderr
+    assert not (tmp_path / "runs").exists()
+    (tmp_path / "terrain").mkdir()
+    (tmp_path / "terrain/dem.tif").write_bytes(b"")  # exists: whether it is a raster is the run's to find
+    (tmp_path / "release.asc").write_text("")
+    assert [i.path for i in batch.plan([good, dtm])] == [good, dtm]
+
+
 def test_jobs_share_the_cores_among_automatic_cases(tmp_path):
     auto = case_file(tmp_path, "auto")
     fixed = case_file(tmp_path, "fixed")
