@@ -2,9 +2,10 @@
 
 Hazard mapping runs hundreds of scenarios. Started as one ``debrisflow run``
 per case, each pays Python's imports and the load of Numba's compiled
-kernels, 2 to 4.5 s on this machine (benchmarks/results/startup.md), and
-cases run side by side share the cores badly unless each is given one
-thread by hand. One command for all of them:
+kernels again (0.8 s a case on the scenarios of benchmarks/results/batch.md),
+a case smaller than the machine leaves cores idle, and cases run side by
+side share the cores badly unless each is given one thread by hand. One
+command for all of them:
 
 * every case file is loaded and validated first, with the same ``--set``
   overrides, and the input files it names must exist: a mistake in the
@@ -24,7 +25,9 @@ thread by hand. One command for all of them:
 * one line per case as it ends, and on request a summary table (CSV) of
   every case: status, times, runout, travel angle, deposit, maxima.
 
-The saving is measured by benchmarks/batch.py (benchmarks/results/batch.md).
+The saving is measured by benchmarks/batch.py (benchmarks/results/batch.md):
+four Sham-Tseng-like scenarios took 30.9 s with ``--jobs 2`` against 51.8 s
+as four commands one after another.
 """
 
 from __future__ import annotations
