@@ -222,9 +222,12 @@ def _worker_run(item: Item) -> dict:
         return _not_run(item)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        return run_one(item, progress=False)
+        row = run_one(item, progress=False)
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if row["status"] == "interrupted" and _STOP is not None:  # before the parent's own flag can reach us
+        _STOP.set()
+    return row
 
 
 def _lost(item: Item, exc: BaseException) -> dict:

@@ -153,7 +153,11 @@ def _run_batch(cases, overrides, output, jobs, summary, quiet) -> None:
         if summary is not None:  # rewritten as each case ends: a batch killed hard keeps what it did
             write_summary(batch.rows_so_far(items, done))
 
-    res = batch.run_batch(items, jobs=jobs, progress=not quiet and jobs == 1, on_done=on_done)
+    try:
+        res = batch.run_batch(items, jobs=jobs, progress=not quiet and jobs == 1, on_done=on_done)
+    except KeyboardInterrupt:  # a second Ctrl-C while the running cases were being stopped
+        _err("interrupted: the running cases' results are marked incomplete (snapshots.partial.h5)")
+        raise typer.Exit(EXIT_INTERRUPTED)
     counts = ", ".join(f"{n} {s}" for s in ("complete", "stopped_at_rest", "failed", "interrupted", batch.NOT_RUN)
                        if (n := res.count(s)))
     typer.echo(f"{total} case(s) in {res.wall_s:.1f} s: {counts}")
