@@ -37,7 +37,7 @@ from typing import List, Optional, Union
 
 from debrisflow.config.loader import CaseError, LoadedCase, load_case  # noqa: F401
 from debrisflow.io.layout import PARTIAL_FILE, SNAPSHOTS_FILE, SUCCESS, json_text
-from debrisflow.records import RunStats, Snapshot
+from debrisflow.records import RunStats, Snapshot, caused_by_ctrl_c
 
 PathLike = Union[str, os.PathLike]
 
@@ -248,10 +248,14 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
             with ProgressDisplay(enabled=progress, label=label) as display:
                 stats = engine.run(setup, observers=[sink, display])
         except Exception as exc:  # noqa: BLE001 - a bug or a breakdown: mark the file, report it
-            log.error("the run of %s raised:\n%s", loaded.path, traceback.format_exc())
-            stats = RunStats(status="failed", message=f"{type(exc).__name__}: {exc}",
-                             particles={k: p.n for k, p in setup.phases.items()})
             crashed = True
+            if caused_by_ctrl_c(exc):  # outside the engine's loop (its set-up): the user's Ctrl-C
+                stats = RunStats(status="interrupted", message="interrupted (Ctrl-C)",
+                                 particles={k: p.n for k, p in setup.phases.items()})
+            else:
+                log.error("the run of %s raised:\n%s", loaded.path, traceback.format_exc())
+                stats = RunStats(status="failed", message=f"{type(exc).__name__}: {exc}",
+                                 particles={k: p.n for k, p in setup.phases.items()})
         if isinstance(sink, _EndpointSnapshots):
             try:  # the final (or last good) state
                 sink.flush()

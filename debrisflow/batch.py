@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence
 
 from debrisflow.config.loader import CaseError, load_case
+from debrisflow.records import caused_by_ctrl_c
 
 #: The summary table's columns (``--summary``), in order. Units in the names;
 #: empty where a case has no such value (no DTM: no travel angle, deposit or
@@ -197,7 +198,10 @@ def run_one(item: Item, progress: bool = False) -> dict:
     except KeyboardInterrupt:
         row.update(status="interrupted", message="interrupted (Ctrl-C): results marked incomplete")
     except Exception as exc:  # noqa: BLE001 - run_case reports engine failures itself; anything else lands here
-        row.update(status="failed", message=f"{type(exc).__name__}: {exc}")
+        if caused_by_ctrl_c(exc):
+            row.update(status="interrupted", message="interrupted (Ctrl-C): results marked incomplete")
+        else:
+            row.update(status="failed", message=f"{type(exc).__name__}: {exc}")
     else:
         row.update(status=result.status, message=result.message or "", **_summary_fields(result))
     row["wall_s"] = time.perf_counter() - t0

@@ -46,7 +46,7 @@ from .numerics.neighbours import (ScanBuffer, build_grid, grid_frame, max_distan
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms, zero_non_finite
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
-from .records import MonitorRow, RunStats, Snapshot
+from .records import MonitorRow, RunStats, Snapshot, caused_by_ctrl_c
 from .setup import Setup
 
 NEWTON_TOL = 1e-8
@@ -1004,6 +1004,11 @@ def _run(setup: Setup, observers) -> RunStats:
         _emit_last(eng, emit)
     except RunFailed as exc:
         stats.status, stats.message = "failed", str(exc)
+        _emit_last(eng, emit)
+    except Exception as exc:
+        if not caused_by_ctrl_c(exc):  # a Ctrl-C re-raised by Numba as a SystemError is still a Ctrl-C
+            raise
+        stats.status, stats.message = "interrupted", f"interrupted (Ctrl-C) at t = {eng.t:.6g} s"
         _emit_last(eng, emit)
     if eng.rasters is not None:
         eng.rasters.set_final(eng.grid_phases(), setup.deposit_speed)

@@ -102,3 +102,18 @@ class Observer(Protocol):
     def on_monitor(self, row: MonitorRow) -> None: ...
 
     def on_progress(self, time: float, end: float, dt: float, step: int, particles: int) -> None: ...
+
+
+def caused_by_ctrl_c(exc: BaseException) -> bool:
+    """True if ``exc`` is, or was raised because of, a KeyboardInterrupt.
+    A Ctrl-C that lands while Numba unpickles a compiled function's globals
+    (the first calls of a process) comes out as a SystemError ("returned a
+    result with an exception set") chained to the KeyboardInterrupt: it is
+    still the user's interrupt, not a failure of the run."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False

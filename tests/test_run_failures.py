@@ -122,3 +122,49 @@ def test_particle_leaving_through_a_wall_stops_the_run(tmp_path, monkeypatch):
     assert not results.complete and results.status == "failed"
     last = results.snapshot(-1)
     assert last.phases["solid"]["position"][:, 0].min() > -10.0
+
+
+def _numba_style_interrupt():
+    """What a Ctrl-C that lands while Numba unpickles a compiled function's
+    globals raises (seen in a batch worker): a SystemError chained to it."""
+    try:
+        raise KeyboardInterrupt
+    except KeyboardInterrupt as kbi:
+        try:
+            raise SystemError("<function _numba_unpickle> returned a result with an exception set") from kbi
+        except SystemError as exc:
+            return exc
+
+
+def test_a_ctrl_c_that_numba_re_raised_is_an_interrupt_not_a_failure(tmp_path, monkeypatch):
+    """In the loop: the run ends 'interrupted' at its time with the last good
+    snapshot, and run_case re-raises KeyboardInterrupt (exit 130, not 1)."""
+    from debrisflow.records import caused_by_ctrl_c
+
+    assert caused_by_ctrl_c(_numba_style_interrupt()) and caused_by_ctrl_c(KeyboardInterrupt())
+    assert not caused_by_ctrl_c(SystemError("a real failure")) and not caused_by_ctrl_c(ValueError())
+    real = engine.Engine.evaluate
+    calls = {"n": 0}
+
+    def interrupted(self, pos, vel, **kw):
+        calls["n"] += 1
+        if calls["n"] == 7:
+            raise _numba_style_interrupt()
+        return real(self, pos, vel, **kw)
+
+    monkeypatch.setattr(engine.Engine, "evaluate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        _run(tmp_path, [])
+    results = open_results(tmp_path)
+    assert results.status == "interrupted" and not results.complete
+    assert "interrupted (Ctrl-C) at t = " in results.status_message
+    assert len(results) >= 2  # the initial state and the last good one
+
+
+def test_a_re_raised_ctrl_c_outside_the_loop_is_an_interrupt(tmp_path, monkeypatch):
+    monkeypatch.setattr(engine.Engine, "match_initial_heights",
+                        lambda self, *a, **k: (_ for _ in ()).throw(_numba_style_interrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        _run(tmp_path, [])
+    results = open_results(tmp_path)
+    assert results.status == "interrupted" and results.status_message == "interrupted (Ctrl-C)"
