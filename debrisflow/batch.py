@@ -209,21 +209,24 @@ def run_one(item: Item, progress: bool = False) -> dict:
 
 
 _STOP = None  # in a worker: the batch's event "interrupted, start no more cases"
+_STARTED = None  # in a worker: the queue on which it says which case it starts
 
 
-def _worker_init(stop) -> None:
+def _worker_init(stop, started) -> None:
     """A worker ignores Ctrl-C while it waits for a case (the parent stops the batch)."""
-    global _STOP
-    _STOP = stop
+    global _STOP, _STARTED
+    _STOP, _STARTED = stop, started
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _worker_run(item: Item) -> dict:
+def _worker_run(index: int, item: Item) -> dict:
     """In a worker: Ctrl-C interrupts the case being run (it is marked
     incomplete); a case handed over after the batch was interrupted (the
     pool queues one ahead) is not started."""
     if _STOP is not None and _STOP.is_set():
         return _not_run(item)
+    if _STARTED is not None:
+        _STARTED.put(index)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         row = run_one(item, progress=False)
@@ -246,8 +249,10 @@ def _not_run(item: Item) -> dict:
 
 
 def run_batch(items: Sequence[Item], jobs: int = 1, progress: bool = False,
-              on_done: Optional[Callable[[int, dict], None]] = None) -> BatchResult:
-    """Run the planned cases, ``jobs`` at a time; ``on_done(index, row)`` as each ends.
+              on_done: Optional[Callable[[int, dict], None]] = None,
+              on_start: Optional[Callable[[int], None]] = None) -> BatchResult:
+    """Run the planned cases, ``jobs`` at a time; ``on_start(index)`` as each
+    starts and ``on_done(index, row)`` as each ends.
 
     Rows come back in the order of ``items``. After a Ctrl-C the cases not
     started are rows with status ``not_run``, and ``interrupted`` is set."""
@@ -260,8 +265,13 @@ def run_batch(items: Sequence[Item], jobs: int = 1, progress: bool = False,
         if on_done is not None:
             on_done(i, row)
 
+    def start(i):
+        if on_start is not None and rows[i] is None:  # a short case's news may come after its result
+            on_start(i)
+
     if jobs <= 1 or len(items) <= 1:
         for i, item in enumerate(items):
+            start(i)
             row = run_one(item, progress=progress)
             done(i, row)
             if row["status"] == "interrupted":
@@ -269,20 +279,33 @@ def run_batch(items: Sequence[Item], jobs: int = 1, progress: bool = False,
                 break
     else:
         import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        import queue
+        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
         ctx = multiprocessing.get_context("spawn")  # no fork of a process that may hold OpenMP threads
-        stop = ctx.Event()
+        stop, started = ctx.Event(), ctx.Queue()
+
+        def news():
+            while True:
+                try:
+                    start(started.get_nowait())
+                except queue.Empty:
+                    return
+
         with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=ctx,
-                                 initializer=_worker_init, initargs=(stop,)) as pool:
-            futures = {pool.submit(_worker_run, item): i for i, item in enumerate(items)}
+                                 initializer=_worker_init, initargs=(stop, started)) as pool:
+            futures = {pool.submit(_worker_run, i, item): i for i, item in enumerate(items)}
             try:
-                for f in as_completed(futures):
-                    try:
-                        row = f.result()
-                    except Exception as exc:  # noqa: BLE001 - the worker died (BrokenProcessPool): its case failed
-                        row = _lost(items[futures[f]], exc)
-                    done(futures[f], row)
+                pending = set(futures)
+                while pending:
+                    finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                    news()
+                    for f in finished:
+                        try:
+                            row = f.result()
+                        except Exception as exc:  # noqa: BLE001 - the worker died (BrokenProcessPool): its case failed
+                            row = _lost(items[futures[f]], exc)
+                        done(futures[f], row)
             except KeyboardInterrupt:
                 res.interrupted = True
                 stop.set()

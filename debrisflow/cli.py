@@ -153,8 +153,13 @@ def _run_batch(cases, overrides, output, jobs, summary, quiet) -> None:
         if summary is not None:  # rewritten as each case ends: a batch killed hard keeps what it did
             write_summary(batch.rows_so_far(items, done))
 
+    def on_start(i):
+        if not quiet:
+            typer.echo(f"started  {items[i].path} -> {items[i].output}")
+
     try:
-        res = batch.run_batch(items, jobs=jobs, progress=not quiet and jobs == 1, on_done=on_done)
+        res = batch.run_batch(items, jobs=jobs, progress=not quiet and jobs == 1, on_done=on_done,
+                              on_start=on_start)
     except KeyboardInterrupt:  # a second Ctrl-C while the running cases were being stopped
         _err("interrupted: the running cases' results are marked incomplete (snapshots.partial.h5)")
         raise typer.Exit(EXIT_INTERRUPTED)

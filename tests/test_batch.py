@@ -176,6 +176,7 @@ def test_ctrl_c_marks_the_running_cases_and_starts_no_more(tmp_path):
         pytest.fail(f"the batch did not stop after Ctrl-C:\n{out}\n{err}")
     assert proc.returncode == 130, (out, err)
     assert "2 interrupted, 1 not_run" in out
+    assert f"started  {names[0]}" in out and f"started  {names[1]}" in out and f"started  {names[2]}" not in out
     for p in started:
         with h5py.File(p) as f:
             assert f.attrs["status"] == "interrupted"
@@ -186,15 +187,17 @@ def test_the_summary_while_a_batch_runs(tmp_path):
     """The summary is rewritten as each case ends, the others ``pending``:
     a batch killed hard keeps the table of what it did."""
     items = batch.plan([case_file(tmp_path, n) for n in ("a", "b")], QUICK[1:])
-    seen = []
+    seen, events = [], []
 
     def on_done(i, row):
+        events.append(("done", i))
         path = batch.write_summary(batch.rows_so_far(items, {i: row}), tmp_path / "s.csv")
         seen.append({k: r["status"] for k, r in read_summary(path).items()})
 
-    res = batch.run_batch(items, on_done=on_done)
+    res = batch.run_batch(items, on_done=on_done, on_start=lambda i: events.append(("start", i)))
     assert res.ok and seen == [{"a.yaml": "complete", "b.yaml": "pending"},
                                {"a.yaml": "pending", "b.yaml": "complete"}]
+    assert events == [("start", 0), ("done", 0), ("start", 1), ("done", 1)]
 
 
 def test_summary_and_status_lines():
