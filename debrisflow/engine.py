@@ -232,7 +232,7 @@ class Engine:
             return Geometry(g, g, np.zeros((n, 2)), self._no_metric, np.ones(n), np.zeros((n, 2)), b["z"])
         # outside the DTM (a particle about to be removed): a flat bed there
         zx, zy, zxx, zxy, zyy = b["zx"], b["zy"], b["zxx"], b["zxy"], b["zyy"]
-        zero_non_finite(zx, zy, zxx, zxy, zyy)
+        zero_non_finite((zx, zy, zxx, zxy, zyy))
         cos, gn, gp = np.empty(n), np.empty(n), np.empty(n)
         gt, ginv = np.empty((n, 2)), np.empty((n, 3))
         surface_terms(zx, zy, zxx, zxy, zyy, vel, n, self.s.g, self.s.curvature, cos, gn, gp, gt, ginv)
@@ -717,7 +717,8 @@ class Engine:
             return np.sqrt((v * v).sum(axis=1))
         if geo is None:
             b = self.terrain.sample(self.pos[k][:, 0], self.pos[k][:, 1])
-            zx, zy = np.nan_to_num(b["zx"]), np.nan_to_num(b["zy"])
+            zx, zy = b["zx"], b["zy"]  # fresh arrays: zeroed in place where the DTM has no slope
+            zero_non_finite((zx, zy))
         else:
             zx, zy = geo.slope[:, 0].copy(), geo.slope[:, 1].copy()
         out = np.empty(v.shape[0])

@@ -168,7 +168,7 @@ def build_grid(pos, rad, x0, y0, cell, nx, ny):
 
 
 @njit(cache=True, inline="always")
-def _scan(xi, yi, ri, xyr, start, order, base, x0, y0, cell, nx, ny, out, p, limit):
+def _scan(xi, yi, ri, xyr, start, base, x0, y0, cell, nx, ny, out, p, limit):
     """Count the neighbours of (xi, yi) with radius ri; write the first
     ``limit`` of them to out[p:], as their places m in cell order (the
     callers map the kept ones to particles, order[m]: a load per neighbour
@@ -205,7 +205,7 @@ def _count(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny):
     cnt = np.zeros(nq + 1, dtype=np.int64)
     dummy = np.empty(1, dtype=np.int64)  # _scan's trash slot
     for i in prange(nq):
-        cnt[i + 1] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
+        cnt[i + 1] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, base,
                            x0, y0, cell, nx, ny, dummy, 0, 0)
     return cnt
 
@@ -213,7 +213,7 @@ def _count(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny):
 @njit(cache=True, parallel=True)
 def _fill(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, offs, nbr):
     for i in prange(nq):
-        _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
+        _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, base,
               x0, y0, cell, nx, ny, nbr, offs[i], offs[i + 1] - offs[i])
     for m in prange(offs[nq]):  # cell places to particles
         nbr[m] = order[nbr[m]]
@@ -223,7 +223,7 @@ def _fill(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, offs, n
 def _fill_rows(qpos, qrad, nq, xyr, start, order, base, x0, y0, cell, nx, ny, boffs, buf, cnt):
     """One scan into rows of their own capacity (row i: buf[boffs[i]:boffs[i+1]])."""
     for i in prange(nq):
-        cnt[i] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, order, base,
+        cnt[i] = _scan(qpos[i, 0], qpos[i, 1], qrad[i], xyr, start, base,
                        x0, y0, cell, nx, ny, buf, boffs[i], boffs[i + 1] - boffs[i])
 
 

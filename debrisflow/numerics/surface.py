@@ -41,12 +41,12 @@ from numba import njit, prange
 
 
 @njit(cache=True)
-def zero_non_finite(a, b, c, d, e):
-    """In place: the non-finite entries of the five arrays (the bed's
+def zero_non_finite(arrays):
+    """In place: the non-finite entries of a tuple of 1D arrays (the bed's
     derivatives where the DTM has none: outside it, next to NODATA) set to 0,
     a flat bed there. Compiled: numpy.nan_to_num on each took 5 % of a step
     of a 4,000-particle terrain run."""
-    for x in (a, b, c, d, e):
+    for x in arrays:
         for i in range(x.shape[0]):
             if not math.isfinite(x[i]):
                 x[i] = 0.0
