@@ -136,10 +136,13 @@ FILE_FIELDS = ("file", "erodible_depth_file", "thickness", "h_s", "h_w", "porosi
 
 def missing_inputs(loaded) -> List[str]:
     """The input files a validated case names (DTM, release and erosion
-    rasters, GeoJSON) that do not exist: the one mistake validation leaves
-    to the run, found here before a batch starts (a file that exists but
-    cannot be read is still found by its run)."""
+    rasters, release polygons' vector files, with a shapefile's .shx and
+    .dbf) that do not exist: the one mistake validation leaves to the run,
+    found here before a batch starts (a file that exists but cannot be read
+    is still found by its run)."""
     from pydantic import BaseModel
+
+    from debrisflow.io.vectors import missing_parts
 
     out: List[str] = []
 
@@ -152,6 +155,9 @@ def missing_inputs(loaded) -> List[str]:
                     target = loaded.resolve(value)
                     if not target.exists():
                         out.append(f"{here} = {value!r}: no such file ({target})")
+                    else:
+                        out.extend(f"{here} = {value!r}: the shapefile's {q.name} is missing beside it ({q})"
+                                   for q in missing_parts(target))
                 else:
                     walk(value, here)
         elif isinstance(node, (list, tuple)):

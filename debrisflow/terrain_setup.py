@@ -7,7 +7,9 @@ on a DTM is volume per unit map area, numerics/surface.py): a bed-normal
 height h (``thickness_measured: bed_normal``, the default) becomes
 H = h / cos(theta) at the point.
 
-* rectangle / polygon / disk / geojson regions: the region's numbers; the
+* rectangle / polygon / disk regions: the region's numbers; polygons (alias
+  geojson) regions: each feature's thickness attribute or the region's height
+  (io/vectors.py), lattice points inside the polygons by shapely; the
   particle volumes V = c H dx^2 with the lattice calibration c of setup.py,
   so that the summed height is the intended one at t = 0;
 * raster regions: the thickness of the raster cell under each lattice point;
@@ -21,7 +23,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import List, Optional, Tuple
+from typing import List, Tuple
 
 import numpy as np
 
@@ -33,7 +35,7 @@ def open_terrain(bed: S.DtmBed, base_dir: Path) -> TerrainWindow:
     """The DTM of a case: a raster file (windowed if large) or a generated terrain."""
     if bed.file is not None:
         return TerrainWindow(path=_resolve(base_dir, bed.file), margin=bed.window_margin,
-                             full_read_cells=bed.full_read_cells)
+                             full_read_cells=bed.full_read_cells, crs=bed.crs)
     from . import terrain_library
 
     g = bed.generated
@@ -43,6 +45,18 @@ def open_terrain(bed: S.DtmBed, base_dir: Path) -> TerrainWindow:
         raise TerrainError(f"bed.generated: {exc}") from None
     t = built if isinstance(built, Terrain) else built.terrain
     return TerrainWindow(terrain=t, margin=bed.window_margin)
+
+
+def bed_scale(bed: S.DtmBed, cell: float, support: float) -> float:
+    """The standard deviation (m) of the Gaussian that makes the flow-scale
+    bed (terrain.Terrain.bed_sigma): ``bed.smoothing`` as given, or for
+    'auto' the particles' kernel support radius at release (``support``),
+    at least two DTM cells (``cell``). A particle's forces come from its
+    support; slope and curvature from features smaller than that are the
+    DTM's cell noise, not the flow's bed."""
+    if bed.smoothing != "auto":
+        return float(bed.smoothing)
+    return max(float(support), 2.0 * float(cell))
 
 
 def _resolve(base_dir: Path, p: str) -> Path:
@@ -61,12 +75,15 @@ def region_bbox(reg: S.Region, i: int, base_dir: Path) -> Tuple[float, float, fl
         return v[:, 0].min(), v[:, 0].max(), v[:, 1].min(), v[:, 1].max()
     if s.shape == "disk":
         return s.center[0] - s.radius, s.center[0] + s.radius, s.center[1] - s.radius, s.center[1] + s.radius
-    if s.shape == "geojson":
-        from .io.inputs import read_polygons
+    if s.shape in ("polygons", "geojson"):
+        import shapely
 
-        rings = _rings_of(read_polygons(_resolve(base_dir, s.file), f"initial[{i}].region.file", None))
-        allv = np.vstack([r for r, _ in rings])
-        return allv[:, 0].min(), allv[:, 0].max(), allv[:, 1].min(), allv[:, 1].max()
+        from .io.vectors import read_polygons
+
+        polys = read_polygons(_resolve(base_dir, s.file), f"initial[{i}].region", None, layer=s.layer,
+                              thickness_attribute=s.thickness_attribute)
+        x0, y0, x1, y1 = shapely.total_bounds([p.geometry for p in polys])
+        return x0, x1, y0, y1
     import rasterio
 
     boxes = []
@@ -84,18 +101,6 @@ def region_bbox(reg: S.Region, i: int, base_dir: Path) -> Tuple[float, float, fl
     return b[:, 0].min(), b[:, 1].max(), b[:, 2].min(), b[:, 3].max()
 
 
-def _rings_of(polys) -> List[Tuple[np.ndarray, Optional[float]]]:
-    """[(vertices (M x 2), thickness or None)], every ring of every feature
-    (outer rings and holes alike: the even-odd rule makes holes empty)."""
-    out = []
-    for item in polys:
-        rings, thick = item if isinstance(item, tuple) else (item, None)
-        rings = rings if isinstance(rings, list) else [rings]
-        for r in rings:
-            out.append((np.asarray(r, dtype=float)[:, :2], thick))
-    return out
-
-
 # ------------------------------------------------------------------ seeding
 def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_dir: Path,
                     warnings: List[str]):
@@ -106,7 +111,7 @@ def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, bas
     raster region, the string "surface" for a region filled to a
     ``surface_elevation`` (whose summation heights the engine then matches to
     H exactly, engine.match_initial_heights), else None."""
-    from .setup import _inside_polygon, seed_region
+    from .setup import seed_region
 
     t = window.terrain
     s = reg.region
@@ -120,22 +125,8 @@ def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, bas
             z = t.sample(pts[:, 0], pts[:, 1])["z"]
             wet = ~(z >= reg.surface_elevation)
             pts, area, H_s, H_w = pts[wet], area[wet], H_s[wet], H_w[wet]
-    elif s.shape == "geojson":
-        from .io.inputs import read_polygons
-
-        rings = _rings_of(read_polygons(_resolve(base_dir, s.file), f"{field}.region.file", t))
-        allv = np.vstack([r for r, _ in rings])
-        pts, area = _lattice_box(allv[:, 0].min(), allv[:, 0].max(), allv[:, 1].min(), allv[:, 1].max(), dx)
-        inside = np.zeros(len(pts), dtype=bool)
-        scale = np.ones(len(pts))
-        for r, thick in rings:
-            hit = _inside_polygon(pts, r)
-            inside ^= hit
-            if thick is not None and reg.height is not None:
-                scale[hit] = thick / reg.height
-        pts, area, scale = pts[inside], area[inside], scale[inside]
-        hs, hw = reg.phase_heights()
-        H_s, H_w = hs * scale, hw * scale
+    elif s.shape in ("polygons", "geojson"):
+        pts, area, H_s, H_w = _seed_polygons(reg, i, t, dx, base_dir, warnings)
     else:
         pts, area, H_s, H_w, exact = _seed_raster(reg, i, window, dx, base_dir, warnings)
     samp = t.sample(pts[:, 0], pts[:, 1])
@@ -168,6 +159,47 @@ def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, bas
         cos = 1.0 / np.sqrt(1.0 + samp["zx"] ** 2 + samp["zy"] ** 2)
         H_s, H_w = H_s / cos, H_w / cos
     return pts, area, H_s, H_w, exact
+
+
+def _seed_polygons(reg: S.Region, i: int, t: Terrain, dx: float, base_dir: Path, warnings):
+    """Lattice points inside the polygons of a vector file (io/vectors.py), each
+    with its feature's thickness h (the later feature where they overlap),
+    split into the phases by the region's porosity or h_s : h_w."""
+    import shapely
+
+    from .io.vectors import inside, read_polygons, thicknesses
+
+    s = reg.region
+    field = f"initial[{i}].region"
+    path = _resolve(base_dir, s.file)
+    polys = read_polygons(path, field, t, layer=s.layer, thickness_attribute=s.thickness_attribute,
+                          warnings=warnings)
+    hs, hw = reg.phase_heights()
+    const = None if reg.thickness_from_attribute() else hs + hw
+    th = thicknesses(polys, const, path, f"{field}.thickness_attribute")
+    attr = [p.name for p in polys if p.thickness is not None]
+    if const is not None and attr:  # the attribute wins (documented); say so, as the case also gives a height
+        warnings.append(f"{path}: {field}: {len(attr)} of {len(polys)} feature(s) take their thickness attribute, "
+                        f"not the region's height {const:g} m (which applies where the attribute is null); give "
+                        "'porosity' alone to take every thickness from the file")
+    x0, y0, x1, y1 = shapely.total_bounds([p.geometry for p in polys])
+    pts, area = _lattice_box(x0, x1, y0, y1, dx)
+    h = np.zeros(len(pts))
+    for p, hk in zip(polys, th):
+        h[inside(p.geometry, pts[:, 0], pts[:, 1])] = hk
+    keep = h > 0
+    if not keep.any():
+        total = float(sum(p.geometry.area for p in polys))
+        raise TerrainError(f"{path}: {field}.file: no point of the particle lattice (spacing {dx:g} m) lies inside "
+                           f"a polygon of positive thickness (polygon area {total:.6g} m2, thickness max "
+                           f"{th.max():g} m); use a smaller numerics.particle_spacing or a thickness > 0")
+    if const is None or const == 0.0:  # split by porosity (or nothing to split)
+        f_s = 1.0 - reg.porosity if reg.porosity is not None else 0.0
+        f_w = reg.porosity if reg.porosity is not None else 0.0
+    else:
+        f_s, f_w = hs / const, hw / const
+    h = h[keep]
+    return pts[keep], area[keep], f_s * h, f_w * h
 
 
 def _nearest_is_nodata(t: Terrain, p) -> bool:

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from affine import Affine
 
-from debrisflow.io.inputs import check_release, inside_rings, polygons_on_grid, read_on_grid, read_polygons
+from debrisflow.io.inputs import check_release, read_on_grid
+from debrisflow.io.vectors import inside, polygons_on_grid, read_polygons
 from debrisflow.terrain import Terrain, TerrainError, generated, inclined_plane, load_dtm, write_geotiff
 
 RYGGFONN = Path(__file__).resolve().parents[2] / "shared" / "data" / "ryggfonn"
@@ -79,6 +80,8 @@ def test_missing_file_and_not_a_raster(tmp_path):
 
 
 def test_asc_without_prj_assumes_the_dtm_crs(tmp_path):
+    """A CRS-less raster is taken in the DTM's CRS: silently on the DTM's own
+    cells (plainly made on that grid), with a warning naming it elsewhere."""
     from rasterio.crs import CRS
 
     dtm = _dtm()
@@ -86,8 +89,13 @@ def test_asc_without_prj_assumes_the_dtm_crs(tmp_path):
     th[3, 4] = 2.0
     p = _asc(tmp_path / "rel.asc", th, X0, Y0, 5.0)
     out, warns = read_on_grid(p, dtm, F)
-    assert len(warns) == 1 and "rel.asc" in warns[0] and "no CRS" in warns[0] and "EPSG:32632" in warns[0]
+    assert warns == []
     assert out[3, 4] == 2.0 and out.sum() == 2.0
+    off = _asc(tmp_path / "off.asc", th, X0 + 2.5, Y0, 5.0)  # half a cell off the DTM's cells: resampled
+    _, warns_off = read_on_grid(off, dtm, F)
+    crs_warn = [w for w in warns_off if "no CRS" in w]  # (the other says how it was resampled)
+    assert len(crs_warn) == 1 and "off.asc" in crs_warn[0] and "initial[0].region.thickness" in crs_warn[0]
+    assert "not on the DTM's cells" in crs_warn[0] and "EPSG:32632" in crs_warn[0]
     q = _asc(tmp_path / "rel2.asc", th, X0, Y0, 5.0, prj=CRS.from_epsg(32632).to_wkt(version="WKT1_ESRI"))
     out2, warns2 = read_on_grid(q, dtm, F)
     assert warns2 == [] and np.array_equal(out, out2)
@@ -266,6 +274,8 @@ def test_ryggfonn_release_on_its_dtm():
 
 
 # ------------------------------------------------------------------ polygons
+# GeoJSON through io/vectors.py (pyogrio + shapely); shapefile, GeoPackage and
+# the CRS rules for every format are in tests/test_vectors.py.
 def _gj(tmp_path, obj, name="rel.geojson"):
     p = tmp_path / name
     p.write_text(json.dumps(obj))
@@ -282,22 +292,23 @@ def test_polygons_with_holes_multipolygons_and_thickness(tmp_path):
     fc = {"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {"thickness": 2.0},
          "geometry": {"type": "Polygon", "coordinates": [_square(*a, 60), _square(a[0] + 20, a[1] + 20, 20)]}},
-        {"type": "Feature", "properties": {},
+        {"type": "Feature", "properties": {"thickness": None},
          "geometry": {"type": "MultiPolygon", "coordinates": [[_square(X0 + 100, Y0 + 10, 30)],
                                                               [_square(X0 + 150, Y0 + 10, 20)]]}},
     ]}
-    polys = read_polygons(_gj(tmp_path, fc), "initial[1].region.file", dtm)
-    assert [len(p.rings) for p in polys] == [2, 1, 1]
-    assert [p.thickness for p in polys] == [2.0, None, None]
-    assert polys[0].rings[0].shape == (4, 2)  # closing vertex dropped
-    ins = inside_rings(np.array([a[0] + 10, a[0] + 30, a[0] + 70]), np.array([a[1] + 10, a[1] + 30, a[1] + 10]),
-                       polys[0].rings)
+    polys = read_polygons(_gj(tmp_path, fc), "initial[1].region", dtm)
+    assert [p.geometry.geom_type for p in polys] == ["Polygon", "MultiPolygon"]
+    assert [len(p.geometry.interiors) for p in polys[:1]] == [1]
+    assert [p.thickness for p in polys] == [2.0, None]
+    assert [p.geometry.area for p in polys] == [60 * 60 - 20 * 20, 30 * 30 + 20 * 20]
+    ins = inside(polys[0].geometry, np.array([a[0] + 10, a[0] + 30, a[0] + 70]),
+                 np.array([a[1] + 10, a[1] + 30, a[1] + 10]))
     assert list(ins) == [True, False, False]  # in the ring, in the hole, outside
-    th = polygons_on_grid(polys, dtm, "initial[1].region.file", default_thickness=0.5)
+    th = polygons_on_grid(polys, dtm, "initial[1].region", default_thickness=0.5)
     assert (th == 2.0).sum() * 25 == pytest.approx(60 * 60 - 20 * 20)
     assert (th == 0.5).sum() * 25 == pytest.approx(30 * 30 + 20 * 20)
-    with pytest.raises(TerrainError, match="polygon 1 has no 'thickness' property"):
-        polygons_on_grid(polys, dtm, "initial[1].region.file")
+    with pytest.raises(TerrainError, match=r"initial\[1\]\.region: feature 1 \(FID 1\) has no thickness"):
+        polygons_on_grid(polys, dtm, "initial[1].region")
 
 
 def test_geojson_crs_member(tmp_path):
@@ -307,18 +318,19 @@ def test_geojson_crs_member(tmp_path):
     assert len(read_polygons(_gj(tmp_path, ok), "f", dtm)) == 1
     bad = dict(poly, crs={"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::32633"}})
     with pytest.raises(TerrainError) as e:
-        read_polygons(_gj(tmp_path, bad, "z33.geojson"), "initial[0].region.file", dtm)
+        read_polygons(_gj(tmp_path, bad, "z33.geojson"), "initial[0].region", dtm)
     m = str(e.value)
     assert "z33.geojson" in m and "initial[0].region.file" in m and "EPSG:32633" in m and "EPSG:32632" in m
+    assert "must be in the DTM's CRS" in m
 
 
 def test_geojson_in_degrees_is_an_error_but_local_metres_are_fine(tmp_path):
     dtm = _dtm()
     deg = {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon",
                                                              "coordinates": [_square(9.0, 61.9, 0.001)]}}
-    with pytest.raises(TerrainError, match=r"lonlat\.geojson: initial\[0\]\.region\.file: .*seem to be WGS84 degrees"
-                                           r".*must be in the DTM's CRS"):
-        read_polygons(_gj(tmp_path, deg, "lonlat.geojson"), "initial[0].region.file", dtm)
+    with pytest.raises(TerrainError, match=r"lonlat\.geojson: initial\[0\]\.region\.file: .*seem to be lon/lat "
+                                           r"degrees.*must be in the DTM's CRS"):
+        read_polygons(_gj(tmp_path, deg, "lonlat.geojson"), "initial[0].region", dtm)
     local = generated(inclined_plane(20.0), (0.5, 99.5), (0.5, 49.5), 1.0)  # coordinates 0..100 m
     small = {"type": "Polygon", "coordinates": [_square(10.0, 10.0, 5.0)]}
     assert len(read_polygons(_gj(tmp_path, small), "f", local)) == 1
@@ -326,25 +338,28 @@ def test_geojson_in_degrees_is_an_error_but_local_metres_are_fine(tmp_path):
 
 def test_geojson_bad_inputs(tmp_path):
     dtm = _dtm()
-    f = "initial[0].region.file"
+    f = "initial[0].region"
     p = tmp_path / "broken.geojson"
     p.write_text('{"type": "Polygon",\n "coordinates": [}')
-    with pytest.raises(TerrainError, match=r"broken\.geojson: .*not valid JSON \(line 2"):
+    with pytest.raises(TerrainError, match=r"broken\.geojson: initial\[0\]\.region\.file: not a vector file "
+                                           r"pyogrio \(GDAL\) can read"):
         read_polygons(p, f, dtm)
     line = {"type": "Feature", "properties": {}, "geometry": {"type": "LineString", "coordinates": [[0, 0], [1, 1]]}}
-    with pytest.raises(TerrainError, match=r"feature 0 has geometry 'LineString'; allowed: Polygon, MultiPolygon"):
+    with pytest.raises(TerrainError, match=r"\.region\.file: feature 0 \(FID 0\) has geometry 'LineString'; "
+                                           r"allowed: Polygon, MultiPolygon"):
         read_polygons(_gj(tmp_path, line), f, dtm)
     neg = {"type": "Feature", "properties": {"thickness": -1},
            "geometry": {"type": "Polygon", "coordinates": [_square(X0 + 10, Y0 + 10, 20)]}}
-    with pytest.raises(TerrainError, match=r"feature 0 has thickness -1; a number >= 0"):
+    with pytest.raises(TerrainError, match=r"\.region\.thickness_attribute: feature 0 \(FID 0\) has thickness = -1; "
+                                           r"a number >= 0 \(m\) is required"):
         read_polygons(_gj(tmp_path, neg), f, dtm)
     away = {"type": "Polygon", "coordinates": [_square(X0 + 5000, Y0, 20)]}
-    with pytest.raises(TerrainError, match=r"polygon 0 .* lies entirely outside the DTM"):
+    with pytest.raises(TerrainError, match=r"feature 0 \(FID 0\) \(.*\) lies entirely outside the DTM"):
         read_polygons(_gj(tmp_path, away), f, dtm)
     two = {"type": "Polygon", "coordinates": [[[X0, Y0], [X0 + 1, Y0], [X0, Y0]]]}
-    with pytest.raises(TerrainError, match=r"ring 0 has 2 distinct vertices"):
+    with pytest.raises(TerrainError, match=r"feature 0 \(FID 0\) is not a valid polygon \(Too few points"):
         read_polygons(_gj(tmp_path, two), f, dtm)
-    with pytest.raises(TerrainError, match=r"GeoJSON type 'Point'"):
+    with pytest.raises(TerrainError, match=r"has geometry 'Point'; allowed: Polygon, MultiPolygon"):
         read_polygons(_gj(tmp_path, {"type": "Point", "coordinates": [0, 0]}), f, dtm)
-    with pytest.raises(TerrainError, match=r"none\.geojson: .*no such file"):
+    with pytest.raises(TerrainError, match=r"none\.geojson: initial\[0\]\.region\.file: no such file"):
         read_polygons(tmp_path / "none.geojson", f, dtm)

@@ -8,7 +8,8 @@ import pytest
 from rasterio.crs import CRS
 
 from debrisflow import terrain_library as tl
-from debrisflow.io.inputs import check_release, polygons_on_grid
+from debrisflow.io.inputs import check_release
+from debrisflow.io.vectors import polygons_on_grid
 from debrisflow.terrain import Terrain, TerrainError
 
 COARSE = {"plane": 5.0, "plane_to_flat": 2.0, "bump_lake": 0.5, "smooth_bump": 0.5, "usgs_flume": 0.5,

@@ -67,9 +67,22 @@ class DtmBed(Strict):
         "projected CRS in metres, square north-up cells, NODATA outside the domain. Path relative to the "
         "case file. Give `file` or `generated`."
     )
+    crs: Optional[str] = Field(
+        None, description="CRS of the `file` raster when it has none of its own (an ESRI ASCII grid without "
+        "`.prj`), e.g. 'EPSG:31287'; projected, in metres. If the raster has a CRS, it must be this one. "
+        "Vector and raster inputs without a CRS are then taken in it. Default: the raster's own CRS."
+    )
     generated: Optional[GeneratedTerrain] = Field(
         None, description="Build the DTM with a documented function instead of reading a file; it is "
         "written as <output>/rasters/elevation.tif."
+    )
+    smoothing: Union[Literal["auto"], float] = Field(
+        "auto",
+        description="The bed as the flow sees it: the DTM smoothed by a Gaussian of this standard deviation "
+        "(m, >= 0), then one C2 spline through the cells, whose slope and curvature the particles feel. "
+        "'auto': the particles' kernel support radius at release (2 x smoothing_ratio x particle_spacing), "
+        "at least two DTM cells, so that slope and curvature are the flow's, not the cells' noise. 0: the "
+        "cells as they are (spline through them). Planes are unchanged by it. Default auto.",
     )
     curvature: bool = Field(
         True, description="Add the centripetal term v.K.v to the bed-normal gravity (MODEL.md section 3). "
@@ -92,10 +105,40 @@ class DtmBed(Strict):
         "windows. Default 4,000,000."
     )
 
+    @field_validator("smoothing")
+    @classmethod
+    def _smoothing(cls, v):
+        if v != "auto" and not (0.0 <= v <= 1.0e4):
+            raise ValueError(f"bed.smoothing {v!r}: allowed 'auto' or a length 0 <= sigma <= 10000 (m)")
+        return v
+
+    @field_validator("crs")
+    @classmethod
+    def _crs(cls, v):
+        # checked here, so that a batch finds a bad CRS before it runs anything (load_dtm checks it again
+        # against the raster's own CRS)
+        if v is None:
+            return v
+        from rasterio.crs import CRS
+        from rasterio.errors import CRSError
+
+        try:
+            crs = CRS.from_user_input(v)
+        except CRSError:
+            raise ValueError("not a CRS PROJ knows; allowed: a projected CRS in metres, "
+                             "e.g. 'EPSG:31287'") from None
+        units = (crs.linear_units or "").lower() if crs.is_projected else ""
+        if units not in ("metre", "meter", "m"):
+            what = "geographic (degrees)" if crs.is_geographic else f"units {crs.linear_units!r}"
+            raise ValueError(f"{what}; allowed: a projected CRS in metres, e.g. 'EPSG:31287'")
+        return v
+
     @model_validator(mode="after")
     def _source(self):
         if (self.file is None) == (self.generated is None):
             raise ValueError("give either 'file' (a raster) or 'generated' (a built-in terrain), not both or neither")
+        if self.crs is not None and self.file is None:
+            raise ValueError("'crs' is the CRS of a DTM 'file'; a generated terrain has its own")
         return self
 
 
@@ -299,22 +342,35 @@ class RasterRegion(Strict):
         return self
 
 
-class GeoJsonRegion(Strict):
-    shape: Literal["geojson"] = Field(
-        description="Polygons of a GeoJSON file (in the DTM's CRS) filled with the region's heights; a "
-        "feature property `thickness` (m) overrides the region's `height`."
+class PolygonsRegion(Strict):
+    shape: Literal["polygons", "geojson"] = Field(
+        description="Initial mass in the polygons of a vector file on a DTM bed (read with pyogrio: "
+        "shapefile, GeoPackage, GeoJSON, ...), in the DTM's CRS. Each feature's thickness (m) is its "
+        "`thickness_attribute`; a feature without a value there, or every feature when the layer has no such "
+        "attribute, takes the region's `height` (or h_s + h_w). Where polygons overlap, the later feature "
+        "wins. `geojson` is an alias of `polygons` (older cases)."
     )
-    file: str = Field(description="GeoJSON file, path relative to the case file. Required.")
+    file: str = Field(description="Vector file of (multi)polygons (any format pyogrio reads), path relative "
+                      "to the case file. Required.")
+    layer: Optional[str] = Field(None, description="Layer of a file with several (e.g. a GeoPackage). Default: "
+                                 "the only layer.")
+    thickness_attribute: Optional[str] = Field(
+        None, description="Numeric attribute holding each feature's thickness (m, >= 0). Default: "
+        "`thickness` when the layer has it, else the region's constant height."
+    )
 
 
-Shape = Annotated[Union[Interval, Rectangle, Polygon, Disk, RasterRegion, GeoJsonRegion], Field(discriminator="shape")]
+Shape = Annotated[Union[Interval, Rectangle, Polygon, Disk, RasterRegion, PolygonsRegion], Field(discriminator="shape")]
 
 
 class Region(Strict):
     """A region of initial mass: either (height, porosity) or (h_s, h_w)."""
 
-    region: Shape = Field(description="Where the mass is: interval (1D), rectangle/polygon/disk (2D).")
-    height: Optional[float] = Field(None, ge=0.0, description="Total flow depth h (m), with `porosity`.")
+    region: Shape = Field(description="Where the mass is: interval (1D), rectangle/polygon/disk (2D), "
+                          "raster/polygons files (DTM bed).")
+    height: Optional[float] = Field(None, ge=0.0, description="Total flow depth h (m), with `porosity`. A "
+                                    "`polygons` region may give `porosity` alone: each feature's thickness "
+                                    "attribute is then its h.")
     porosity: Optional[float] = Field(
         None, ge=0.0, le=1.0, description="Porosity n = h_w / h (-), 0..1, with `height`."
     )
@@ -361,6 +417,8 @@ class Region(Strict):
             if self.height is not None or self.h_s is not None or self.h_w is not None or self.porosity is None:
                 raise ValueError("'surface_elevation' goes with 'porosity' (not with height, h_s or h_w)")
             return self
+        if self.thickness_from_attribute():
+            return self  # thickness from the vector file, split by 'porosity'
         a = self.height is not None or self.porosity is not None
         b = self.h_s is not None or self.h_w is not None
         if a and b:
@@ -371,15 +429,22 @@ class Region(Strict):
             raise ValueError("'height' and 'porosity' go together")
         return self
 
+    def thickness_from_attribute(self) -> bool:
+        """A polygons region with `porosity` alone: every feature's thickness
+        comes from the file's attribute (checked when the file is read)."""
+        return (self.region.shape in ("polygons", "geojson") and self.porosity is not None
+                and self.height is None and self.h_s is None and self.h_w is None and self.surface_elevation is None)
+
     def phase_heights(self) -> tuple[float, float]:
-        """(h_s, h_w) in m (for a raster region: which phases it has, as 1.0 / 0.0)."""
+        """(h_s, h_w) in m (for a raster region, or polygons whose thickness is an
+        attribute: which phases it has, as 1.0 / 0.0)."""
         if self.region.shape == "raster":
             r = self.region
             if r.thickness is not None:
                 n = self.porosity
                 return (1.0, 1.0) if n is None else (float(n < 1.0), float(n > 0.0))
             return float(r.h_s is not None), float(r.h_w is not None)
-        if self.surface_elevation is not None:  # which phases it has, as 1.0 / 0.0
+        if self.surface_elevation is not None or self.thickness_from_attribute():  # which phases, as 1.0 / 0.0
             return float(self.porosity < 1.0), float(self.porosity > 0.0)
         if self.height is not None:
             return (1.0 - self.porosity) * self.height, self.porosity * self.height
@@ -727,7 +792,7 @@ class Case(Strict):
         if dtm and d != 2:
             raise ValueError("bed type 'dtm' needs dimension: 2")
         for i, r in enumerate(self.initial):
-            if r.region.shape in ("raster", "geojson") and not dtm:
+            if r.region.shape in ("raster", "polygons", "geojson") and not dtm:
                 raise ValueError(f"initial[{i}]: a '{r.region.shape}' region needs bed type 'dtm'")
         for i, r in enumerate(self.initial):
             if r.surface_elevation is not None and not dtm:

@@ -9,7 +9,8 @@ show.
 Rasters (:func:`read_on_grid`): band 1 of anything rasterio reads (GeoTIFF, ESRI
 ASCII grid with or without its ``.prj``), returned on the DTM's cells.
 
-- No CRS (an ``.asc`` without ``.prj``): the DTM's CRS is assumed, with a warning.
+- No CRS (an ``.asc`` without ``.prj``): the DTM's CRS (its own or ``bed.crs``);
+  silently when the raster has the DTM's cells, else with a warning naming it.
 - Another CRS: an error naming both, unless ``reproject=True`` (then
   ``rasterio.warp.reproject`` onto the DTM grid, with a warning).
 - The DTM's grid: read as is. The DTM's cell size with an origin offset by whole
@@ -31,21 +32,16 @@ porosity NaN (not given: the case's porosity applies there). Value checks, on
 the cells read, before any resampling: thickness >= 0, depth >= 0,
 0 <= porosity <= 1.
 
-Polygons (:func:`read_polygons`): GeoJSON with the json stdlib. Each polygon is
-returned as a list of rings, (k, 2) arrays of map coordinates with the closing
-vertex dropped: ``rings[0]`` the outer ring, the others its holes. A point is
-inside the polygon when a ray from it crosses the edges of all its rings an odd
-number of times (even-odd rule, :func:`inside_rings`), which makes holes holes
-whatever their orientation.
+Polygons (:func:`read_polygons`): any vector file pyogrio reads, as shapely
+geometries, in :mod:`debrisflow.io.vectors`.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from pathlib import Path
-from typing import List, NamedTuple, Optional, Tuple
+from typing import List, Tuple
 
 import numpy as np
 
@@ -139,10 +135,10 @@ def read_on_grid(path, grid: Terrain, field: str, *, reproject: bool = False,
 
             warnings.append(f"{path}: {field}: neither the raster nor the DTM has a CRS; taken as the same")
             src_crs = dst_crs = CRS.from_string(LOCAL_CRS)  # any one CRS: the resampling is then planar
-        elif src_crs is None:
-            if dst_crs is not None:
-                warnings.append(f"{path}: {field}: the raster has no CRS (no .prj beside it?); "
-                                f"assumed the DTM's {crs_name(dst_crs)}")
+        elif src_crs is None:  # on the DTM's cells: plainly the DTM's CRS; elsewhere assumed so, said
+            if not _on_cells(src.transform, grid.transform):
+                warnings.append(f"{path}: {field}: the raster has no CRS (no .prj beside it?) and is not on the "
+                                f"DTM's cells; assumed the DTM's {crs_name(dst_crs)}")
             src_crs = dst_crs
         elif dst_crs is None:
             warnings.append(f"{path}: {field}: the DTM has no CRS; the raster's {crs_name(src_crs)} "
@@ -172,6 +168,15 @@ def read_on_grid(path, grid: Terrain, field: str, *, reproject: bool = False,
         else:
             out = _resample(src, grid, src_crs, dst_crs, kind, path, field, warnings, reprojected)
     return out, warnings
+
+
+def _on_cells(t, dt) -> bool:
+    """Does a raster with transform t have the DTM's cells (size, orientation,
+    origin offset by whole cells)?"""
+    if t.b != 0 or t.d != 0 or not (math.isclose(t.a, dt.a, rel_tol=1e-9) and math.isclose(t.e, dt.e, rel_tol=1e-9)):
+        return False
+    col, row = (dt.c - t.c) / dt.a, (dt.f - t.f) / dt.e
+    return abs(col - round(col)) < _TOL and abs(row - round(row)) < _TOL
 
 
 def _read_checked(src, window, kind, path, field) -> Tuple[np.ndarray, np.ndarray]:
@@ -345,175 +350,3 @@ def _raster_bounds(p: Path, grid: Terrain):
     if crs is not None and dst_crs is not None and not same_crs(crs, dst_crs):
         b = transform_bounds(crs, dst_crs, *b)
     return b
-
-
-# ------------------------------------------------------------------ polygons
-class PolygonRegion(NamedTuple):
-    """One polygon: ``rings[0]`` the outer ring, the others holes, each a (k, 2)
-    array of map coordinates (m) without the closing vertex; ``thickness`` the
-    feature's ``thickness`` property (m) or None."""
-
-    rings: List[np.ndarray]
-    thickness: Optional[float]
-
-
-def inside_rings(x, y, rings) -> np.ndarray:
-    """Even-odd point-in-polygon test of the points (x, y) against all the
-    rings of one polygon (holes excluded whatever their orientation)."""
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    inside = np.zeros(x.shape, dtype=bool)
-    for ring in rings:
-        x1, y1 = ring[:, 0], ring[:, 1]
-        x2, y2 = np.roll(x1, -1), np.roll(y1, -1)
-        for k in range(len(ring)):
-            if y1[k] == y2[k]:
-                continue
-            cross = ((y1[k] > y) != (y2[k] > y)) & (x < (x2[k] - x1[k]) * (y - y1[k]) / (y2[k] - y1[k]) + x1[k])
-            inside ^= cross
-    return inside
-
-
-def polygons_on_grid(polygons, grid: Terrain, field: str, default_thickness: Optional[float] = None) -> np.ndarray:
-    """Thickness on the DTM grid from polygons: each cell whose centre is inside
-    a polygon gets its ``thickness`` (or ``default_thickness``); where polygons
-    overlap, the later one wins."""
-    out = np.zeros(grid.shape)
-    xs, ys = grid.cell_centres()
-    for k, (rings, th) in enumerate(polygons):
-        h = th if th is not None else default_thickness
-        if h is None:
-            raise TerrainError(f"{field}: polygon {k} has no 'thickness' property and no height was given; "
-                               "give the region's height or a thickness property")
-        lo, hi = rings[0].min(axis=0), rings[0].max(axis=0)
-        cj = np.nonzero((xs >= lo[0]) & (xs <= hi[0]))[0]
-        ci = np.nonzero((ys >= lo[1]) & (ys <= hi[1]))[0]
-        if cj.size == 0 or ci.size == 0:
-            continue
-        X, Y = np.meshgrid(xs[cj], ys[ci])
-        m = inside_rings(X, Y, rings)
-        sub = out[ci[0]:ci[-1] + 1, cj[0]:cj[-1] + 1]
-        sub[m] = h
-    return out
-
-
-_GEOM_TYPES = ("FeatureCollection", "Feature", "Polygon", "MultiPolygon")
-
-
-def read_polygons(path, field: str, grid: Terrain) -> List[PolygonRegion]:
-    """The polygons of a GeoJSON file (FeatureCollection, Feature, Polygon or
-    MultiPolygon), one :class:`PolygonRegion` per polygon (a MultiPolygon gives
-    several, sharing the feature's thickness). Coordinates must be in the DTM's
-    CRS: an old-style ``crs`` member naming another CRS is an error; without
-    one, coordinates that all look like lon/lat degrees while the DTM lies far
-    outside that range are an error. Raises TerrainError."""
-    path = Path(path)
-    if not path.is_file():
-        raise TerrainError(f"{path}: {field}: no such file")
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise TerrainError(f"{path}: {field}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
-    except UnicodeDecodeError:
-        raise TerrainError(f"{path}: {field}: not a text (UTF-8) GeoJSON file") from None
-    if not isinstance(doc, dict) or doc.get("type") not in _GEOM_TYPES:
-        got = doc.get("type") if isinstance(doc, dict) else type(doc).__name__
-        raise TerrainError(f"{path}: {field}: GeoJSON type {got!r}; allowed: {', '.join(_GEOM_TYPES)}")
-    _check_geojson_crs(doc, path, field, grid)
-    if doc["type"] == "FeatureCollection":
-        feats = doc.get("features")
-        if not isinstance(feats, list):
-            raise TerrainError(f"{path}: {field}: the FeatureCollection has no 'features' list")
-    elif doc["type"] == "Feature":
-        feats = [doc]
-    else:
-        feats = [{"type": "Feature", "geometry": doc, "properties": {}}]
-    out: List[PolygonRegion] = []
-    for k, feat in enumerate(feats):
-        geom = feat.get("geometry") if isinstance(feat, dict) else None
-        gtype = geom.get("type") if isinstance(geom, dict) else None
-        if gtype not in ("Polygon", "MultiPolygon"):
-            raise TerrainError(f"{path}: {field}: feature {k} has geometry {gtype!r}; allowed: Polygon, MultiPolygon")
-        th = _thickness_property(feat, k, path, field)
-        polys = [geom.get("coordinates")] if gtype == "Polygon" else geom.get("coordinates")
-        if not isinstance(polys, list) or not polys:
-            raise TerrainError(f"{path}: {field}: feature {k} has no coordinates")
-        for poly in polys:
-            out.append(PolygonRegion(_rings(poly, k, path, field), th))
-    if not out:
-        raise TerrainError(f"{path}: {field}: no polygons in the file; at least one Polygon is required")
-    _check_placement(out, path, field, grid, has_crs="crs" in doc)
-    return out
-
-
-def _thickness_property(feat, k, path, field) -> Optional[float]:
-    props = feat.get("properties") or {}
-    if not isinstance(props, dict) or props.get("thickness") is None:
-        return None
-    th = props["thickness"]
-    if isinstance(th, bool) or not isinstance(th, (int, float)) or not math.isfinite(th) or th < 0:
-        raise TerrainError(f"{path}: {field}: feature {k} has thickness {th!r}; a number >= 0 (m) is required")
-    return float(th)
-
-
-def _rings(poly, k, path, field) -> List[np.ndarray]:
-    if not isinstance(poly, list) or not poly:
-        raise TerrainError(f"{path}: {field}: feature {k}: a polygon must be a list of rings")
-    rings = []
-    for r, ring in enumerate(poly):
-        try:
-            a = np.array([[float(p[0]), float(p[1])] for p in ring], dtype=np.float64)
-        except (TypeError, ValueError, IndexError):
-            raise TerrainError(f"{path}: {field}: feature {k} ring {r}: positions must be [x, y] numbers") from None
-        if a.size and not np.isfinite(a).all():
-            raise TerrainError(f"{path}: {field}: feature {k} ring {r}: non-finite coordinates")
-        if len(a) > 1 and np.array_equal(a[0], a[-1]):
-            a = a[:-1]
-        if len(a) < 3:
-            raise TerrainError(f"{path}: {field}: feature {k} ring {r} has {len(a)} distinct vertices; "
-                               "a ring needs at least 3")
-        x, y = a[:, 0], a[:, 1]
-        if 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) == 0.0:
-            raise TerrainError(f"{path}: {field}: feature {k} ring {r} has zero area")
-        rings.append(a)
-    return rings
-
-
-def _check_geojson_crs(doc, path, field, grid):
-    if "crs" not in doc or doc["crs"] is None:
-        return
-    from rasterio.crs import CRS
-    from rasterio.errors import CRSError
-
-    c = doc["crs"]
-    props = c.get("properties", {}) if isinstance(c, dict) else {}
-    name = props.get("name") if isinstance(props, dict) else None
-    if name is None and isinstance(props, dict) and "code" in props:
-        name = f"EPSG:{props['code']}"
-    if not isinstance(name, str):
-        raise TerrainError(f"{path}: {field}: 'crs' member {json.dumps(c)[:80]} not understood; "
-                           "name the CRS (e.g. \"urn:ogc:def:crs:EPSG::32632\") or drop the member")
-    try:
-        crs = CRS.from_user_input(name)
-    except CRSError:
-        raise TerrainError(f"{path}: {field}: 'crs' {name!r} is not a CRS PROJ knows") from None
-    dst = _grid_crs(grid)
-    if dst is not None and not same_crs(crs, dst):
-        raise TerrainError(f"{path}: {field}: CRS {crs_name(crs)} ({name}) differs from the DTM's "
-                           f"{crs_name(dst)}; the polygons must be in the DTM's CRS")
-
-
-def _check_placement(polys, path, field, grid, has_crs):
-    b = dtm_bounds(grid)
-    allpts = np.concatenate([r for p in polys for r in p.rings])
-    lonlat = (np.abs(allpts[:, 0]) <= 180).all() and (np.abs(allpts[:, 1]) <= 90).all()
-    if not has_crs and lonlat and not _overlap(b, (-180.0, -90.0, 180.0, 90.0)):
-        raise TerrainError(f"{path}: {field}: coordinates (x {allpts[:, 0].min():.6g}..{allpts[:, 0].max():.6g}, "
-                           f"y {allpts[:, 1].min():.6g}..{allpts[:, 1].max():.6g}) seem to be WGS84 degrees "
-                           f"(lon/lat) but the DTM is in metres ({_fmt_bounds(b)}); the file must be in the "
-                           "DTM's CRS")
-    for k, p in enumerate(polys):
-        lo, hi = p.rings[0].min(axis=0), p.rings[0].max(axis=0)
-        if not _overlap((lo[0], lo[1], hi[0], hi[1]), b):
-            raise TerrainError(f"{path}: {field}: polygon {k} ({_fmt_bounds((lo[0], lo[1], hi[0], hi[1]))}) "
-                               f"lies entirely outside the DTM ({_fmt_bounds(b)})")
