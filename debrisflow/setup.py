@@ -18,7 +18,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from .config import schema as S
-from .numerics.kernels import KERNEL_IDS, lattice_volume_factor
+from .numerics.kernels import KERNEL_IDS, SUPPORT, lattice_volume_factor
 from .physics import drag as D
 from .physics import friction as Fr
 
@@ -240,6 +240,7 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         from . import terrain_setup as TS
 
         window = TS.open_terrain(case.bed, Path(base_dir))
+        window.set_bed_scale(TS.bed_scale(case.bed, window.dx, SUPPORT * num.eta(d) * dx))
         if window.terrain is None:  # a large raster: read the window around the mass
             boxes = np.array([TS.region_bbox(r, i, Path(base_dir)) for i, r in enumerate(case.initial)])
             window.open(boxes[:, 0].min(), boxes[:, 1].max(), boxes[:, 2].min(), boxes[:, 3].max())

@@ -1,12 +1,25 @@
-"""Digital terrain models: reading, checking, and the surface geometry the
-flow needs, computed once before the run (MODEL.md section 3).
+"""Digital terrain models: reading, checking, and the bed surface the flow
+sees, built once before the run (MODEL.md section 3).
 
 A :class:`Terrain` holds the elevations Z (m) of a north-up raster on its cell
-centres, NaN outside the domain (NODATA), and, derived once, the gradient
-(Z_x, Z_y) and the second derivatives (Z_xx, Z_xy, Z_yy) by central
-differences on the grid (the nodal recovery of the paper's section 3.4 on a
-regular grid: exact for quadratic surfaces), one-sided next to NODATA and at
-the edges. ``sample`` interpolates them bilinearly at particle positions.
+centres, NaN outside the domain (NODATA). The flow does not see the raw
+cells: it sees **the bed at the flow's scale**, the DTM smoothed by a
+Gaussian of standard deviation ``bed_sigma`` (m; ``bed.smoothing``, by
+default the particles' kernel support radius, at least two cells:
+terrain_setup.bed_scale), and represented by one C2 cubic B-spline through
+the smoothed cell values (numerics/bed_spline.py). Elevation, slope and
+curvature at a particle are exact derivatives of that one surface, which is
+what makes the flow's energy balance hold (a frictionless point mass keeps
+its energy, numerics/surface.py); interpolating them separately from
+finite differences of the raw cells did not: cell noise fed energy into
+thin, fast particles until they ran away. Smoothing leaves planes unchanged
+(the raster is padded by point reflection at its edges) and shifts a
+quadratic surface by a constant only, so analytic beds keep their answers.
+
+``sample`` gives Z, Z_x, Z_y, Z_xx, Z_xy, Z_yy of that surface at particle
+positions; the grid fields ``zx``, ``zy``, ``zxx``, ``zxy``, ``zyy`` are
+central differences of the smoothed bed on the cells (for converting
+release thicknesses), and ``z`` stays the DTM as read (rasters, erosion).
 
 Geometry of the surface z = Z(x, y) (|grad Z| = tan theta):
     unit normal            n = (-Z_x, -Z_y, 1) / sqrt(1 + |grad Z|^2)
@@ -24,12 +37,11 @@ wrong and what is allowed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional, Tuple
 
 import numpy as np
-from numba import njit, prange
 
 
 class TerrainError(ValueError):
@@ -47,28 +59,43 @@ class Terrain:
     dx: float  # cell size (m), square cells
     crs: str = ""  # WKT of the CRS
     source: str = ""
-    zx: np.ndarray = field(default=None, repr=False)
-    zy: np.ndarray = field(default=None, repr=False)
-    zxx: np.ndarray = field(default=None, repr=False)
-    zxy: np.ndarray = field(default=None, repr=False)
-    zyy: np.ndarray = field(default=None, repr=False)
+    bed_sigma: float = 0.0  # Gaussian standard deviation of the flow-scale bed (m); 0: the cells as they are
 
     def __post_init__(self):
         self.z = np.ascontiguousarray(self.z, dtype=np.float64)
-        if self.zx is None:
-            self.zx, self.zy, self.zxx, self.zxy, self.zyy = derivatives(self.z, self.dx)
+        self.changed()
 
-    def fields(self) -> np.ndarray:
-        """Z and its derivatives stacked (6, ny, nx), built once and kept
-        (sampling runs several times a step; call :meth:`changed` after
-        editing z or the derivatives)."""
-        if getattr(self, "_stack", None) is None:
-            self._stack = np.stack([self.z, self.zx, self.zy, self.zxx, self.zxy, self.zyy])
-        return self._stack
+    def set_bed_scale(self, sigma: float) -> None:
+        """Smooth the bed the flow sees at this scale (m) from now on."""
+        self.bed_sigma = float(sigma)
+        self.changed()
 
     def changed(self) -> None:
-        """Forget the stacked fields (z or its derivatives were replaced)."""
-        self._stack = None
+        """Forget the flow-scale bed (z or bed_sigma changed): rebuilt when next used."""
+        self._spline = None
+        self._grid = None
+
+    def bed_z(self) -> np.ndarray:
+        """Elevations of the flow-scale bed on the cells (m), NaN on NODATA."""
+        return self._bed()[2]
+
+    def _bed(self):
+        """(spline coefficients, validity mask, smoothed elevations), built once."""
+        if self._spline is None:
+            self._spline = flow_scale_bed(self.z, self.dx, self.bed_sigma)
+        return self._spline
+
+    def _derivs(self):
+        if self._grid is None:
+            self._grid = derivatives(self.bed_z(), self.dx)
+        return self._grid
+
+    # the flow-scale bed's derivatives on the cells (central differences; for release thicknesses)
+    zx = property(lambda self: self._derivs()[0])
+    zy = property(lambda self: self._derivs()[1])
+    zxx = property(lambda self: self._derivs()[2])
+    zxy = property(lambda self: self._derivs()[3])
+    zyy = property(lambda self: self._derivs()[4])
 
     @property
     def shape(self) -> Tuple[int, int]:
@@ -86,17 +113,57 @@ class Terrain:
         return self.x0 + self.dx * np.arange(nx), self.y0 - self.dx * np.arange(ny)
 
     def sample(self, x: np.ndarray, y: np.ndarray) -> dict:
-        """Bilinear Z, Z_x, Z_y, Z_xx, Z_xy, Z_yy at the points, and ``inside``
-        (False outside the raster or where any of the four cells is NODATA)."""
+        """Z, Z_x, Z_y, Z_xx, Z_xy, Z_yy of the flow-scale bed at the points,
+        and ``inside`` (False outside the raster or where any of the four
+        cells around the point is NODATA; the fields are NaN there)."""
+        from .numerics.bed_spline import sample_spline
+
         x = np.ascontiguousarray(x, dtype=np.float64)
         y = np.ascontiguousarray(y, dtype=np.float64)
         out = np.empty((6, x.size))
         inside = np.empty(x.size, dtype=np.bool_)
-        _bilinear(self.fields(), self.x0, self.y0, self.dx, x.ravel(), y.ravel(), out, inside)
+        coef, valid, _ = self._bed()
+        sample_spline(coef, SPLINE_PAD, valid, self.x0, self.y0, self.dx, x.ravel(), y.ravel(), out, inside)
         keys = ("z", "zx", "zy", "zxx", "zxy", "zyy")
         res = {k: out[i].reshape(x.shape) for i, k in enumerate(keys)}
         res["inside"] = inside.reshape(x.shape)
         return res
+
+
+# ------------------------------------------------------------------ the flow-scale bed
+SPLINE_PAD = 8  # cells of padding around the spline coefficients: the prefilter's edge effect decays as 0.27^k
+GAUSS_TRUNCATE = 4.0  # the Gaussian is cut at this many standard deviations
+
+
+def flow_scale_bed(z: np.ndarray, dx: float, sigma: float):
+    """The bed as the flow sees it: (spline coefficients padded by
+    SPLINE_PAD, validity mask (uint8), smoothed elevations with NaN on
+    NODATA).
+
+    NODATA cells take the value of the nearest valid cell first (they are
+    never inside the bed, but the smoothing and the spline reach into them),
+    then the raster is padded by point reflection (2 Z_edge - Z_inside: a
+    plane continues as itself), smoothed by a Gaussian of ``sigma`` (m) and
+    prefiltered into cubic B-spline coefficients."""
+    from scipy import ndimage
+
+    valid = np.isfinite(z)
+    filled = z
+    if not valid.any():  # nothing inside: a bed of NaN that every point lies outside of
+        filled = np.zeros_like(z)
+    elif not valid.all():
+        idx = ndimage.distance_transform_edt(~valid, return_distances=False, return_indices=True)
+        filled = z[tuple(idx)]
+    reach = int(math.ceil(GAUSS_TRUNCATE * sigma / dx)) if sigma > 0 else 0
+    pad = SPLINE_PAD + reach
+    zp = np.pad(filled, pad, mode="reflect", reflect_type="odd") if min(z.shape) > 1 else np.pad(filled, pad, mode="edge")
+    if sigma > 0:
+        zp = ndimage.gaussian_filter(zp, sigma / dx, mode="nearest", truncate=GAUSS_TRUNCATE)
+    zp = zp[reach:zp.shape[0] - reach, reach:zp.shape[1] - reach]
+    coef = np.ascontiguousarray(ndimage.spline_filter(zp, order=3, mode="mirror"))
+    smooth = zp[SPLINE_PAD:-SPLINE_PAD, SPLINE_PAD:-SPLINE_PAD].copy()
+    smooth[~valid] = np.nan
+    return coef, valid.astype(np.uint8), smooth
 
 
 # ------------------------------------------------------------------ geometry
@@ -157,37 +224,16 @@ def slope_cos(zx, zy):
     return 1.0 / np.sqrt(1.0 + zx * zx + zy * zy)
 
 
-@njit(cache=True, parallel=True)
-def _bilinear(stack, x0, y0, dx, x, y, out, inside):
-    nf, ny, nx = stack.shape
-    for p in prange(x.size):
-        fx = (x[p] - x0) / dx
-        fy = (y0 - y[p]) / dx
-        j = int(math.floor(fx))
-        i = int(math.floor(fy))
-        ok = 0 <= j < nx - 1 and 0 <= i < ny - 1
-        if ok:
-            tx = fx - j
-            ty = fy - i
-            for f in range(nf):
-                v = ((1 - tx) * (1 - ty) * stack[f, i, j] + tx * (1 - ty) * stack[f, i, j + 1]
-                     + (1 - tx) * ty * stack[f, i + 1, j] + tx * ty * stack[f, i + 1, j + 1])
-                out[f, p] = v
-                if f == 0 and not math.isfinite(v):
-                    ok = False
-        if not ok:
-            for f in range(nf):
-                out[f, p] = math.nan
-        inside[p] = ok
-
-
 # ------------------------------------------------------------------ reading
-def load_dtm(path, window=None) -> Terrain:
+def load_dtm(path, window=None, crs=None) -> Terrain:
     """Read a DTM (any raster rasterio reads: GeoTIFF, ESRI ASCII grid, ...).
 
     ``window``: an optional rasterio Window to read only part of the raster.
-    Raises :class:`TerrainError` for a missing file, a CRS that is not
-    projected in metres, non-square or rotated cells."""
+    ``crs`` (case field ``bed.crs``, e.g. "EPSG:31287"): the CRS of a raster
+    that has none of its own (an ``.asc`` without ``.prj``); an error if the
+    raster has a CRS that differs from it. Raises :class:`TerrainError` for a
+    missing file, no CRS at all, a CRS that is not projected in metres,
+    non-square or rotated cells."""
     import rasterio
     from rasterio.errors import RasterioIOError
 
@@ -199,15 +245,14 @@ def load_dtm(path, window=None) -> Terrain:
     except RasterioIOError as exc:
         raise TerrainError(f"{path}: bed.file: not a raster rasterio can read ({exc})") from None
     with src:
-        crs = src.crs
-        if crs is None:
-            raise TerrainError(f"{path}: bed.file has no CRS; a projected CRS in metres is required")
+        what = "bed.file CRS" if src.crs is not None else "bed.crs"
+        crs = _dtm_crs(path, src.crs, crs)
         if not crs.is_projected:
-            raise TerrainError(f"{path}: bed.file CRS {crs.to_string()} is geographic (degrees); "
+            raise TerrainError(f"{path}: {what} {crs.to_string()} is geographic (degrees); "
                                "a projected CRS in metres (e.g. UTM) is required")
         units = (crs.linear_units or "").lower()
         if units not in ("metre", "meter", "m"):
-            raise TerrainError(f"{path}: bed.file CRS {crs.to_string()} has units '{crs.linear_units}'; "
+            raise TerrainError(f"{path}: {what} {crs.to_string()} has units '{crs.linear_units}'; "
                                "metres are required")
         t = src.transform
         if t.b != 0 or t.d != 0:
@@ -222,6 +267,29 @@ def load_dtm(path, window=None) -> Terrain:
         wkt = crs.to_wkt()
     dx = float(tw.a)
     return Terrain(z=z, x0=tw.c + 0.5 * dx, y0=tw.f - 0.5 * dx, dx=dx, crs=wkt, source=str(path))
+
+
+def _dtm_crs(path, own, given):
+    """The DTM's CRS: the raster's own, or ``bed.crs`` when it has none (the
+    two must agree when both are there)."""
+    if given is None:
+        if own is None:
+            raise TerrainError(f"{path}: bed.file has no CRS (no .prj beside it?); set bed.crs to the CRS of "
+                               "its coordinates (e.g. bed.crs: EPSG:31287), a projected CRS in metres")
+        return own
+    from rasterio.crs import CRS
+    from rasterio.errors import CRSError
+
+    from .io.inputs import crs_name, same_crs
+
+    try:
+        want = CRS.from_user_input(given)
+    except CRSError:
+        raise TerrainError(f"{path}: bed.crs {given!r} is not a CRS PROJ knows; give e.g. 'EPSG:31287'") from None
+    if own is not None and not same_crs(own, want):
+        raise TerrainError(f"{path}: bed.crs {given} ({crs_name(want)}) differs from the raster's own CRS "
+                           f"{crs_name(own)}; drop bed.crs or make it the raster's")
+    return want
 
 
 def write_geotiff(path, terrain: Terrain, values: Optional[np.ndarray] = None, nodata: float = -9999.0) -> Path:
@@ -279,18 +347,19 @@ class TerrainWindow:
     edge, that side moves out by ``margin`` (re-read and derivatives
     recomputed; a few reads per run). Cells of the window keep their indices
     in the full raster: window cell (i, j) is raster cell (row0 + i, col0 + j).
-    Derivatives are computed on the window with ``PAD`` extra cells read on
-    each side (where the raster has them), so they equal the full-raster ones
-    everywhere the flow can be.
+    The flow-scale bed (Terrain.bed_sigma) is built on the window with
+    ``pad`` extra cells read on each side (where the raster has them: the
+    Gaussian's reach, the spline's and the derivatives'), so it equals the
+    full raster's everywhere the flow can be.
     """
 
-    PAD = 2
-
     def __init__(self, path=None, terrain: Optional[Terrain] = None, margin: float = 100.0,
-                 full_read_cells: int = 4_000_000):
+                 full_read_cells: int = 4_000_000, crs: Optional[str] = None, bed_sigma: float = 0.0):
         if (path is None) == (terrain is None):
             raise ValueError("TerrainWindow needs a path or a terrain")
         self.margin = float(margin)
+        self.bed_sigma = float(bed_sigma)
+        self.bed_crs = crs  # bed.crs: the CRS of a raster without one (load_dtm)
         self.path = None if path is None else Path(path)
         self.grows = 0
         if terrain is not None:
@@ -298,7 +367,7 @@ class TerrainWindow:
             return
         import rasterio
 
-        probe = load_dtm(self.path, window=_rio_window(0, 0, 1, 1))  # all the checks, one cell read
+        probe = load_dtm(self.path, window=_rio_window(0, 0, 1, 1), crs=crs)  # all the checks, one cell read
         with rasterio.open(self.path) as src:
             self.full_shape = (src.height, src.width)
         self.dx = probe.dx
@@ -306,12 +375,14 @@ class TerrainWindow:
         self._y_origin = probe.y0  # centre of raster row 0
         self.crs = probe.crs
         if self.full_shape[0] * self.full_shape[1] <= full_read_cells:
-            self._whole(load_dtm(self.path))
+            self._whole(load_dtm(self.path, crs=crs))
         else:
             self.terrain = None
             self.row0 = self.col0 = 0
 
     def _whole(self, terrain: Terrain):
+        if terrain.bed_sigma != self.bed_sigma:
+            terrain.set_bed_scale(self.bed_sigma)
         self.terrain = terrain
         self.z_original = terrain.z.copy()
         self.full_shape = terrain.shape
@@ -320,6 +391,17 @@ class TerrainWindow:
         self.crs = terrain.crs
         self.row0 = self.col0 = 0
         self.windowed = False
+
+    def set_bed_scale(self, sigma: float) -> None:
+        """The flow-scale bed's Gaussian (m) for the window and every later read."""
+        self.bed_sigma = float(sigma)
+        if self.terrain is not None:
+            self.terrain.set_bed_scale(sigma)
+
+    @property
+    def pad(self) -> int:
+        """Cells read beyond the flow's reach: the derivatives' 2, the spline's 4 and the Gaussian's."""
+        return 6 + int(math.ceil(GAUSS_TRUNCATE * self.bed_sigma / self.dx))
 
     @property
     def is_whole(self) -> bool:
@@ -334,10 +416,11 @@ class TerrainWindow:
     def _cells(self, xmin, xmax, ymin, ymax):
         """Raster (row0, row1, col0, col1), end-exclusive, covering a box, clipped to the raster."""
         ny, nx = self.full_shape
-        c0 = max(0, int(math.floor((xmin - self._x_origin) / self.dx)) - self.PAD)
-        c1 = min(nx, int(math.ceil((xmax - self._x_origin) / self.dx)) + 1 + self.PAD)
-        r0 = max(0, int(math.floor((self._y_origin - ymax) / self.dx)) - self.PAD)
-        r1 = min(ny, int(math.ceil((self._y_origin - ymin) / self.dx)) + 1 + self.PAD)
+        pad = self.pad
+        c0 = max(0, int(math.floor((xmin - self._x_origin) / self.dx)) - pad)
+        c1 = min(nx, int(math.ceil((xmax - self._x_origin) / self.dx)) + 1 + pad)
+        r0 = max(0, int(math.floor((self._y_origin - ymax) / self.dx)) - pad)
+        r1 = min(ny, int(math.ceil((self._y_origin - ymin) / self.dx)) + 1 + pad)
         return r0, max(r1, r0 + 1), c0, max(c1, c0 + 1)
 
     def open(self, xmin, xmax, ymin, ymax) -> None:
@@ -348,7 +431,8 @@ class TerrainWindow:
         self._read(*self._cells(xmin - m, xmax + m, ymin - m, ymax + m))
 
     def _read(self, r0, r1, c0, c1):
-        self.terrain = load_dtm(self.path, window=_rio_window(r0, c0, r1 - r0, c1 - c0))
+        self.terrain = load_dtm(self.path, window=_rio_window(r0, c0, r1 - r0, c1 - c0), crs=self.bed_crs)
+        self.terrain.set_bed_scale(self.bed_sigma)
         self.z_original = self.terrain.z.copy()
         self.row0, self.col0 = r0, c0
         self.windowed = True
@@ -390,7 +474,6 @@ class TerrainWindow:
         with the derivatives recomputed on the window."""
         t = self.terrain
         t.z = self.z_original - depth
-        t.zx, t.zy, t.zxx, t.zxy, t.zyy = derivatives(t.z, t.dx)
         t.changed()
 
 

@@ -4,8 +4,8 @@ A 30 deg plane of 3,000 x 200 cells of 0.5 m (600,000 cells) is read whole
 and, with ``bed.full_read_cells`` below its size, in windows around the mass
 (``window_margin`` 20 m). Checked: the windowed run reads a small part of the
 raster at the start, grows its window as the block slides, and gives the same
-particles as the whole-raster run (the derivatives on the window equal the
-full raster's: TerrainWindow reads PAD cells beyond it).
+particles as the whole-raster run (the flow-scale bed on the window equals
+the full raster's: TerrainWindow reads ``pad`` cells beyond it).
 """
 
 from __future__ import annotations
@@ -50,14 +50,15 @@ def runs(tmp_path_factory):
 
 
 def test_window_starts_small_and_grows(runs):
-    """The first window holds under 2 % of the raster's 600,000 cells; by
+    """The first window holds under 5 % of the raster's 600,000 cells (the
+    margin plus the flow-scale bed's reach, 4 sigma = 16 m at 1 m spacing); by
     t = 6 s the block (1.8 m/s^2) has slid ~30 m, past the first window's edge, and the window has grown at least once,
     still holding under 10 % of the raster."""
     setup, first, mem = runs["windowed"]
     full = setup.terrain.full_shape[0] * setup.terrain.full_shape[1]
     assert full == 600_000
     (ny0, nx0), x_edge = first
-    assert ny0 * nx0 < 0.02 * full
+    assert ny0 * nx0 < 0.05 * full
     assert setup.terrain.grows >= 1
     ny, nx = setup.terrain.terrain.shape
     assert ny * nx < 0.10 * full
@@ -67,16 +68,19 @@ def test_window_starts_small_and_grows(runs):
 
 
 def test_windowed_run_equals_whole_raster_run(runs):
-    """Same particles to 1e-9 m and m/s, same rasters where both grids overlap."""
+    """Same particles to 1e-7 m and m/s, same rasters where both grids overlap
+    (the spline's prefilter runs along each row of its grid, so a window
+    rounds the 866 m elevations differently from the whole raster: 2e-8 m
+    after 6 s)."""
     _, _, whole = runs["whole"]
     setup_w, _, win = runs["windowed"]
     a, b = whole.last.phases["solid"], win.last.phases["solid"]
-    assert np.abs(a["position"] - b["position"]).max() <= 1e-9
-    assert np.abs(a["velocity"] - b["velocity"]).max() <= 1e-9
+    assert np.abs(a["position"] - b["position"]).max() <= 1e-7
+    assert np.abs(a["velocity"] - b["velocity"]).max() <= 1e-7
     acc_w = win.stats.outputs["rasters"]
     acc_f = whole.stats.outputs["rasters"]
     r0, c0 = setup_w.terrain.row0, setup_w.terrain.col0
     ny, nx = acc_w.max_h.shape
     sub = acc_f.max_h[r0:r0 + ny, c0:c0 + nx]
-    assert np.abs(sub - acc_w.max_h).max() <= 1e-9
+    assert np.abs(sub - acc_w.max_h).max() <= 1e-7
     assert acc_w.max_h.max() > 0.5
