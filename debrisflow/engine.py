@@ -43,6 +43,7 @@ from .numerics.kernels import SUPPORT
 from .numerics.local_step import explicit_sources, local_update
 from .numerics.neighbours import (ScanBuffer, build_grid, grid_frame, max_distance, neighbour_list, splice_rows,
                                   transpose)
+from .numerics.energy_line import EnergyLine
 from .numerics.splitting import split
 from .numerics.surface import surface_speed, surface_terms, zero_non_finite
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
@@ -52,6 +53,11 @@ from .setup import Setup
 NEWTON_TOL = 1e-8
 NEWTON_MAXIT = 30
 EXPLICIT_SAFETY = 0.9  # of the real-axis stability limit, for explicit drag
+# On a terrain a step carries no particle further than this share of the bed's feature
+# length (the flow-scale bed's Gaussian sigma, at least one DTM cell): the integrator
+# then resolves the slope and curvature it meets along its path, and a frictionless
+# particle's energy error converges at its order instead of growing with the speed.
+BED_STEP = 0.25
 EXTEND_FRACTION = 0.05  # up to this share of a phase's particles outgrowing their lists: extend those rows only
 REUSE_ROOM = 1.02  # kept lists serve while every support, grown by this, plus twice the motion fits them
 CELL_MARGIN = 1.1  # search radius = support * margin, so that l may grow by 10% within a stage (else the lists are rebuilt)
@@ -197,6 +203,9 @@ class Engine:
         self.removed_volume: Dict[str, float] = {}
         self.clock = StageClock()
         self.metric = self.terrain is not None
+        # on a terrain: each particle's start head and path, the largest excess, the travel angles
+        self.energy = (EnergyLine(setup.g, {k: p.z0 for k, p in setup.phases.items()}, self.pos, self.vel)
+                       if self.metric and not setup.vertical else None)
         self.vertical = setup.vertical  # Saint-Venant on the map (well balanced); metric factors off
         self._no_metric = np.zeros((1, 3))
         self._flat_geo: Dict[str, Geometry] = {}
@@ -483,12 +492,18 @@ class Engine:
     # ------------------------------------------------------------------ step
     def dt_cfl(self, ev) -> float:
         """CFL step; with explicit drag also 0.9 of the scheme's real-axis
-        stability limit over the largest drag relaxation rate."""
+        stability limit over the largest drag relaxation rate; on a terrain
+        also BED_STEP of the bed's feature length over the fastest map speed."""
         dt = min(sph.cfl_dt(self.l[k], ev[k].c, self.vel[k], ev[k].n, self.s.cfl) for k in self.names)
         if self.explicit:
             lam = max(float(ev[k].rate.max(initial=0.0)) for k in self.names)
             if lam > 0.0:
                 dt = min(dt, EXPLICIT_SAFETY * REAL_AXIS_LIMIT[self.s.integrator] / lam)
+        if self.metric and not self.vertical:
+            t = self.terrain.terrain
+            vmax = max(float(np.sqrt((self.vel[k] ** 2).sum(axis=1)).max(initial=0.0)) for k in self.names)
+            if vmax > 0.0:
+                dt = min(dt, BED_STEP * max(t.bed_sigma, t.dx) / vmax)
         return dt
 
     def advance(self, ev1: Dict[str, PhaseEval], dt: float) -> None:
@@ -672,6 +687,8 @@ class Engine:
             self.l_cap[k] = s.growth * l0
             self._g_t[k] = np.ascontiguousarray(self._g_t[k][parent])
             self._g_n[k] = np.ascontiguousarray(self._g_n[k][parent])
+            if self.energy is not None:
+                self.energy.take(k, parent, removal=False)
             done[k] = int(mask.sum())
         if done:
             self._reset_sleep()
@@ -724,6 +741,23 @@ class Engine:
         out = np.empty(v.shape[0])
         surface_speed(v, zx, zy, v.shape[0], out)
         return out
+
+    def check_energy(self, ev) -> None:
+        """Record the particles' paths and energy excess over their start
+        heads at this step start (numerics/energy_line.py); on a terrain only."""
+        if self.energy is None:
+            return
+        contacts = {}
+        for k in self.names:
+            e = ev[k]
+            lists = [(k, *e.own, e.parent)]
+            if e.cross is not None:
+                o = next(m for m in self.names if m != k)
+                lists.append((o, *e.cross, ev[o].parent))
+            contacts[k] = lists
+        self.energy.touch(contacts)
+        self.energy.check(self.t, self.pos, {k: ev[k].geo.z for k in self.names},
+                          {k: self.speed(k, ev[k].geo) for k in self.names}, self.V)
 
     def match_initial_heights(self, tol: float = 1e-13, maxit: int = 200) -> float:
         """Scale the volumes of the particles that have a target height (a
@@ -838,6 +872,7 @@ class Engine:
             for name in ("pos", "vel", "V", "l", "l0", "l_cap", "_g_t", "_g_n"):
                 d = getattr(self, name)
                 d[k] = np.ascontiguousarray(d[k][inside])
+            self.energy.take(k, inside)
             self._reset_sleep()
         if any(self.V[k].size == 0 for k in self.names):
             gone = [k for k in self.names if self.V[k].size == 0]
@@ -943,6 +978,7 @@ def _run(setup: Setup, observers) -> RunStats:
                         stats.splits[k] = stats.splits.get(k, 0) + m
                     ev = eng.evaluate(eng.pos, eng.vel)
             clk.start()
+            eng.check_energy(ev)
             eps_t = 1e-9 * max(1.0, setup.t_end)
             if isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t:
                 emit("on_snapshot", eng.snapshot(ev))
@@ -1022,6 +1058,8 @@ def _run(setup: Setup, observers) -> RunStats:
     stats.removed = {k: eng.removed.get(k, 0) for k in eng.names}
     stats.particle_steps, stats.asleep_particle_steps, stats.woken = eng.particle_steps, eng.slept, eng.woken
     stats.removed_volume = {k: eng.removed_volume.get(k, 0.0) for k in eng.names}
+    if eng.energy is not None:
+        stats.energy = eng.energy.as_dict()
     if any(stats.removed.values()):
         stats.message = (stats.message + "; " if stats.message else "") + "left the DTM or reached NODATA: " + ", ".join(
             f"{stats.removed[k]} {k} particles ({stats.removed_volume[k]:.4g} m^3)" for k in eng.names if stats.removed[k])

@@ -7,7 +7,7 @@ Only numpy arrays, floats, ints and strings: no pydantic objects.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, Protocol
+from typing import Dict, Optional, Protocol
 
 import numpy as np
 
@@ -71,6 +71,7 @@ class RunStats:
     particle_steps: int = 0  # particles times steps, all phases
     asleep_particle_steps: int = 0  # of which skipped asleep (numerics.sleeping)
     woken: int = 0  # sleepers woken by motion near them
+    energy: Optional[dict] = None  # on a terrain: the largest excess over the start heads, travel angles (energy_line.py)
     outputs: Dict[str, object] = field(default_factory=dict, repr=False)  # e.g. "rasters": the accumulator (not serialised)
 
     def as_dict(self) -> dict:
@@ -91,6 +92,7 @@ class RunStats:
             "particle_steps": self.particle_steps,
             "asleep_particle_steps": self.asleep_particle_steps,
             "woken": self.woken,
+            "energy": self.energy,
         }
 
 

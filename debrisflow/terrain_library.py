@@ -542,6 +542,105 @@ def sham_tseng_release(volume: float = 600.0, x_min: float = 20.0, x_max: float 
                    info=info)
 
 
+# ------------------------------------------------------------------ rough slope (real-ground checks)
+@dataclass(frozen=True)
+class _RoughSlope:
+    height: float
+    slope_length: float
+    runout_length: float
+    width: float
+    gully_depth: float
+    gully_width: float
+    gully_spacing: float
+    noise_rms: float
+    noise_longest: float
+    noise_shortest: float
+    seed: int
+
+    def __post_init__(self):
+        _positive(height=self.height, slope_length=self.slope_length, runout_length=self.runout_length,
+                  width=self.width, gully_width=self.gully_width, gully_spacing=self.gully_spacing,
+                  noise_longest=self.noise_longest, noise_shortest=self.noise_shortest)
+        for k in ("gully_depth", "noise_rms"):
+            v = getattr(self, k)
+            if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
+                raise _bad(k, v, "a number >= 0 is required")
+        if self.noise_shortest > self.noise_longest:
+            raise _bad("noise_shortest", self.noise_shortest,
+                       f"at most noise_longest ({self.noise_longest:g} m) is allowed")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise _bad("seed", self.seed, "an integer >= 0 is required")
+
+    def waves(self):
+        """The noise's plane waves: (amplitude, kx, ky, phase) arrays, one per
+        octave and direction, amplitude ~ wavelength (a fractal surface of
+        Hurst exponent 1), scaled to ``noise_rms`` overall."""
+        rng = np.random.default_rng(self.seed)
+        n_oct = max(1, int(math.floor(math.log2(self.noise_longest / self.noise_shortest))) + 1)
+        lam = self.noise_longest * 0.5 ** np.arange(n_oct)
+        per = 8  # directions per octave
+        lam = np.repeat(lam, per)
+        ang = rng.uniform(0.0, math.pi, lam.size)
+        amp = lam / lam[0]
+        amp *= self.noise_rms / math.sqrt(0.5 * float((amp * amp).sum())) if self.noise_rms > 0 else 0.0
+        k = 2.0 * math.pi / lam
+        return amp, k * np.cos(ang), k * np.sin(ang), rng.uniform(0.0, 2.0 * math.pi, lam.size)
+
+    def z(self, X, Y):
+        X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
+        L, H = self.slope_length, self.height
+        u = np.clip(X / L, 0.0, 1.0)
+        z = H * (1.0 - u) ** 2  # concave: slope 2H/L at the top, 0 at x = L and on the runout
+        on_slope = np.clip(1.0 - X / L, 0.0, 1.0)  # gullies fade out towards the runout
+        yc = 0.25 * self.gully_spacing * np.sin(2.0 * math.pi * X / (3.0 * self.gully_spacing))
+        d = np.mod(Y - yc + 0.5 * self.gully_spacing, self.gully_spacing) - 0.5 * self.gully_spacing
+        z = z - self.gully_depth * on_slope * np.exp(-(d / self.gully_width) ** 2)
+        amp, kx, ky, ph = self.waves()
+        for a, p, q, f in zip(amp, kx, ky, ph):
+            z = z + a * np.cos(p * X + q * Y + f)
+        return z
+
+
+def rough_slope(cell_size: float = 5.0, height: float = 500.0, slope_length: float = 1000.0,
+                runout_length: float = 900.0, width: float = 500.0, gully_depth: float = 4.0,
+                gully_width: float = 12.0, gully_spacing: float = 100.0, noise_rms: float = 1.5,
+                noise_longest: float = 160.0, noise_shortest: float = 5.0, seed: int = 1,
+                crs: str = LOCAL_CRS) -> Terrain:
+    """Real-looking rough ground for the energy checks: a concave slope
+    Z = H (1 - x/L)^2 for 0 <= x <= L (``height`` H, ``slope_length`` L: slope
+    atan(2H/L) at the top, 0 at its foot), a horizontal runout to
+    x = L + ``runout_length``, -width/2 <= y <= width/2; cut by gullies along
+    the fall line (Gaussian cross-section of ``gully_depth`` and
+    ``gully_width`` (m), every ``gully_spacing`` m across, meandering, fading
+    out towards the foot); plus fractal noise: plane waves of wavelengths
+    ``noise_longest`` down to ``noise_shortest`` (m, octaves, 8 random
+    directions each, amplitude proportional to wavelength) of overall RMS
+    ``noise_rms`` (m), random directions and phases from ``seed``. Z is a
+    function of (x, y), so every cell size samples the same ground."""
+    g = _RoughSlope(height, slope_length, runout_length, width, gully_depth, gully_width, gully_spacing,
+                    noise_rms, noise_longest, noise_shortest, seed)
+    return _grid(g.z, 0.0, slope_length + runout_length, -width / 2, width / 2, cell_size, crs)
+
+
+def rough_slope_release(thickness: float = 2.0, x_min: float = 80.0, x_max: float = 180.0,
+                        half_width: float = 60.0, **params) -> Release:
+    """A rectangle x_min..x_max, -half_width..half_width near the top of the
+    rough slope, ``thickness`` m thick (bed normal; the volume from the
+    smooth slope's surface area, the noise and gullies ignored)."""
+    g = _RoughSlope(**_bind("rough_slope", params))
+    _positive(thickness=thickness, half_width=half_width)
+    if not 0.0 <= x_min < x_max <= g.slope_length:
+        raise _bad("x_max", x_max, f"0 <= x_min < x_max <= slope_length ({g.slope_length:g} m) is required")
+    H, L = g.height, g.slope_length
+
+    def grad(X, Y):
+        return -2.0 * H / L * (1.0 - X / L), 0.0 * Y
+
+    area = _surface_area(grad, x_min, x_max, -half_width, half_width)
+    plan = (x_max - x_min) * 2 * half_width
+    return Release(_rectangle(x_min, x_max, -half_width, half_width), float(thickness), thickness * area, plan)
+
+
 # ------------------------------------------------------------------ registries
 GENERATORS: Dict[str, Callable[..., Terrain]] = {
     "plane": plane,
@@ -550,11 +649,13 @@ GENERATORS: Dict[str, Callable[..., Terrain]] = {
     "smooth_bump": smooth_bump,
     "usgs_flume": usgs_flume,
     "sham_tseng_like": sham_tseng_like,
+    "rough_slope": rough_slope,
 }
 RELEASES: Dict[str, Callable[..., Release]] = {
     "plane_to_flat": plane_to_flat_release,
     "usgs_flume": usgs_flume_release,
     "sham_tseng_like": sham_tseng_release,
+    "rough_slope": rough_slope_release,
 }
 WALLS: Dict[str, Callable[..., List[np.ndarray]]] = {"usgs_flume": usgs_flume_walls}
 

@@ -13,7 +13,7 @@ from debrisflow.io.vectors import polygons_on_grid
 from debrisflow.terrain import Terrain, TerrainError
 
 COARSE = {"plane": 5.0, "plane_to_flat": 2.0, "bump_lake": 0.5, "smooth_bump": 0.5, "usgs_flume": 0.5,
-          "sham_tseng_like": 5.0}
+          "sham_tseng_like": 5.0, "rough_slope": 10.0}
 
 
 def _deg(t):
@@ -138,9 +138,10 @@ def test_usgs_flume_geometry():
     assert wall.shape == (4, 2)
     assert wall[3, 1] - wall[0, 1] == pytest.approx(2.0) and wall[2, 1] - wall[1, 1] == pytest.approx(2.0)
     assert wall[0, 0] == wall[3, 0] == pytest.approx(g.x_pad) and wall[1, 0] == wall[2, 0]
-    # the walls end where the arc ends: 2.5 deg a cell beyond, > 7 deg a metre before (8.2 on the arc)
-    s = ter.sample(np.array([wall[0, 0] + 0.5, wall[0, 0] - 1.0]), np.array([0.0, 0.0]))
-    assert _deg(-s["zx"][0]) == pytest.approx(2.5, abs=1e-6) and _deg(-s["zx"][1]) > 7.0
+    # the walls end where the arc ends: 2.5 deg a metre beyond (the spline through the cells rings
+    # by 0.27^k k cells past the curvature's jump), > 7 deg a metre before (8.2 on the arc)
+    s = ter.sample(np.array([wall[0, 0] + 1.0, wall[0, 0] - 1.0]), np.array([0.0, 0.0]))
+    assert _deg(-s["zx"][0]) == pytest.approx(2.5, abs=2e-3) and _deg(-s["zx"][1]) > 7.0
     xb = wall[1, 0]
     assert math.hypot(xb, float(g.z(xb) - g.z(0.0))) == pytest.approx(4.7, rel=1e-12)
     assert float(g.z(g.x_pad)) == 0.0 and float(g.z(0.0)) == pytest.approx(41.592, abs=1e-3)
@@ -199,7 +200,7 @@ def test_sham_tseng_like_geometry():
 
 def test_build_errors_name_the_field_and_the_choices():
     with pytest.raises(TerrainError, match=r"bed\.generated\.name: 'flume' is not a known terrain; known: bump_lake, "
-                                           r"plane, plane_to_flat, sham_tseng_like, smooth_bump, usgs_flume"):
+                                           r"plane, plane_to_flat, rough_slope, sham_tseng_like, smooth_bump, usgs_flume"):
         tl.build("flume", 1.0)
     with pytest.raises(TerrainError, match=r"bed\.generated\.parameters: 'angle' is not a parameter of terrain "
                                            r"'plane'; its parameters: angle_deg \(default 30\.0\), length"):
@@ -216,9 +217,35 @@ def test_build_errors_name_the_field_and_the_choices():
     with pytest.raises(TerrainError, match=r"cell_size: -1 is not allowed"):
         tl.build("plane", -1)
     with pytest.raises(TerrainError, match=r"terrain 'plane' has no suggested release; terrains with one: "
-                                           r"plane_to_flat, sham_tseng_like, usgs_flume"):
+                                           r"plane_to_flat, rough_slope, sham_tseng_like, usgs_flume"):
         tl.release("plane")
     with pytest.raises(TerrainError, match=r"'thick' is not a parameter of terrain 'usgs_flume'"):
         tl.release("usgs_flume", thick=2.0)
     assert tl.release("sham_tseng_like", volume=300.0, cell_size=5.0).volume == 300.0
     assert tl.walls("plane") == [] and len(tl.walls("usgs_flume", channel_width=3.0)) == 1
+
+
+def test_rough_slope_is_one_ground_on_any_cells():
+    """Z is a function of (x, y): the 5 m and 2.5 m grids agree at the common
+    cell centres; slope 45 deg at the top, flat on the runout; gullies and
+    noise of the stated sizes."""
+    a, b = tl.rough_slope(cell_size=5.0), tl.rough_slope(cell_size=2.5)
+    xa, ya = a.cell_centres()
+    s = b.sample(np.repeat(xa[None, :], len(ya), 0).ravel(), np.repeat(ya[:, None], len(xa), 1).ravel())
+    assert np.allclose(s["z"], a.z.ravel(), atol=0.2)  # the spline through 2.5 m cells of noise down to 5 m
+    smooth = tl.rough_slope(cell_size=5.0, gully_depth=0.0, noise_rms=0.0)
+    zx = smooth.zx[smooth.shape[0] // 2]
+    assert _deg(-zx[1]) == pytest.approx(45.0, abs=0.5) and np.abs(zx[xa > 1010.0]).max() < 1e-9
+    rough = a.z - smooth.z
+    assert 1.2 < rough[:, xa > 1000.0].std() < 1.8  # noise_rms 1.5 (no gullies on the runout)
+    assert rough[:, xa < 500.0].min() < -4.0  # gullies 4 m deep on the slope
+
+
+def test_rough_slope_bad_parameters():
+    with pytest.raises(TerrainError, match=r"bed\.generated\.parameters\.noise_rms: -1\.0 is not allowed; a number "
+                                           r">= 0 is required"):
+        tl.rough_slope(noise_rms=-1.0)
+    with pytest.raises(TerrainError, match=r"noise_shortest: 200\.0 is not allowed; at most noise_longest"):
+        tl.rough_slope(noise_shortest=200.0)
+    with pytest.raises(TerrainError, match=r"seed: 1\.5 is not allowed; an integer >= 0 is required"):
+        tl.rough_slope(seed=1.5)

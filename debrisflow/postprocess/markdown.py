@@ -99,11 +99,27 @@ def render_markdown(report: dict) -> str:
                 for key, label in (("removed_volume", f"Removed volume ({vol_u})"),
                                    ("eroded_volume", f"Eroded volume ({vol_u})"))
                 if run.get(key)
-            ],
+            ] + (_energy_rows(run["energy"]) if run.get("energy") else []),
         )
     if report.get("warnings"):
         lines += ["## Warnings", ""] + [f"- {w}" for w in report["warnings"]] + [""]
     return "\n".join(lines)
+
+
+def _energy_rows(en: dict) -> List[List[str]]:
+    """The largest v^2/2g + z over a particle's start head and the travel
+    angles of the mass (numerics/energy_line.py)."""
+    e = en["excess"]
+    if not e.get("head_m"):
+        excess = "0 (no particle above its start head)"
+    else:
+        excess = (f"{_f(e['head_m'])} ({e['phase']} at t = {_f(e['time_s'])} s: {_f(e['speed_m_s'])} m/s where a "
+                  f"frictionless drop gives {_f(e['free_fall_speed_m_s'])} m/s)")
+    gone = "– (mass left the DTM)"
+    return [["Energy excess (m of head)", excess],
+            ["Energy-line angle (deg)", gone if en.get("energy_line_deg") is None else _f(en["energy_line_deg"])],
+            ["Centre-of-mass travel angle (deg)",
+             gone if en.get("centre_of_mass_deg") is None else _f(en["centre_of_mass_deg"])]]
 
 
 def _phase_tables(phases, names, vol_u, mass_u, cfg) -> List[str]:

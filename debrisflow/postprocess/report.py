@@ -275,6 +275,7 @@ def _run_stats(stats: Optional[dict], warnings: List[str]) -> Optional[dict]:
         "removed": stats.get("removed", {}),
         "removed_volume": stats.get("removed_volume", {}),
         "eroded_volume": stats.get("eroded_volume", {}),
+        "energy": stats.get("energy"),
     }
 
 
