@@ -57,7 +57,7 @@ COORDINATES_DESCRIPTION = (
 class RunResult:
     """What :func:`run_case` returns.
 
-    ``status``: complete | stopped_at_rest | failed (an interrupted run raises
+    ``status``: complete | stopped_at_rest | left_dtm | failed (an interrupted run raises
     KeyboardInterrupt instead). ``message``: why the run stopped, plus any
     report or plot failure. ``snapshots_path``: the HDF5 file written
     (``snapshots.h5``, or ``snapshots.partial.h5`` for a failed run).

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence
 
 from debrisflow.config.loader import CaseError, load_case
+from debrisflow.io.layout import SUCCESS
 from debrisflow.records import caused_by_ctrl_c
 
 #: The summary table's columns (``--summary``), in order. Units in the names;
@@ -51,7 +52,7 @@ COLUMNS = ("case", "status", "wall_s", "engine_s", "steps", "end_time_s", "parti
            "travel_angle_deg", "deposit_volume_m3", "inundated_area_m2", "max_flow_depth_m",
            "max_velocity_m_s", "output", "message")
 
-OK_STATUSES = ("complete", "stopped_at_rest")
+OK_STATUSES = SUCCESS
 NOT_RUN = "not_run"
 PENDING = "pending"  # in a summary written while the batch runs
 

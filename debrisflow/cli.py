@@ -109,11 +109,13 @@ def run(
         _err(f"interrupted: results marked incomplete in {where}" if where else "interrupted")
         raise typer.Exit(EXIT_INTERRUPTED)
 
+    from debrisflow.io.layout import SUCCESS
+
     status = str(getattr(result, "status", "failed"))
     message = str(getattr(result, "message", "") or "")
     out_dir = getattr(result, "output_dir", None)
     lines = [f"status: {status}" + (f" ({message})" if message else ""), f"output: {out_dir}"]
-    if status in ("complete", "stopped_at_rest"):
+    if status in SUCCESS:
         typer.echo("\n".join(lines))
         raise typer.Exit(EXIT_OK)
     _err("\n".join(lines))
@@ -163,7 +165,7 @@ def _run_batch(cases, overrides, output, jobs, summary, quiet) -> None:
     except KeyboardInterrupt:  # a second Ctrl-C while the running cases were being stopped
         _err("interrupted: the running cases' results are marked incomplete (snapshots.partial.h5)")
         raise typer.Exit(EXIT_INTERRUPTED)
-    counts = ", ".join(f"{n} {s}" for s in ("complete", "stopped_at_rest", "failed", "interrupted", batch.NOT_RUN)
+    counts = ", ".join(f"{n} {s}" for s in (*batch.OK_STATUSES, "failed", "interrupted", batch.NOT_RUN)
                        if (n := res.count(s)))
     typer.echo(f"{total} case(s) in {res.wall_s:.1f} s: {counts}")
     if summary is not None:

@@ -87,6 +87,11 @@ class RunFailed(RuntimeError):
     """A non-finite value, a collapsing step or a similar breakdown."""
 
 
+class LeftDTM(Exception):
+    """Every particle of a phase has left the DTM (or reached NODATA): the
+    run ends well (status left_dtm), its products up to here are complete."""
+
+
 @dataclass
 class PhaseEval:
     """Per-phase fields at one evaluation (rows: real particles, then ghosts)."""
@@ -876,7 +881,8 @@ class Engine:
             self._reset_sleep()
         if any(self.V[k].size == 0 for k in self.names):
             gone = [k for k in self.names if self.V[k].size == 0]
-            raise RunFailed(f"every {', '.join(gone)} particle left the DTM (or reached NODATA) by t = {self.t:.6g} s")
+            raise LeftDTM(f"every {', '.join(gone)} particle left the DTM (or reached NODATA) by t = {self.t:.6g} s: "
+                          "the flow runs out beyond the DTM")
         return shift
 
     def monitor(self, ev, dt) -> MonitorRow:
@@ -908,7 +914,8 @@ def run(setup: Setup, observers: List = (), log=None) -> RunStats:
     """Run a lowered case to its end (or rest), calling the observers.
 
     Returns the statistics; ``status`` is complete | stopped_at_rest |
-    interrupted | failed. A failure or Ctrl-C still emits the last good state
+    left_dtm (every particle of a phase ran off the DTM) | interrupted |
+    failed. A failure or Ctrl-C still emits the last good state
     as a snapshot before returning.
     """
     previous_threads = numba.get_num_threads()
@@ -1041,6 +1048,9 @@ def _run(setup: Setup, observers) -> RunStats:
         _emit_last(eng, emit)
     except RunFailed as exc:
         stats.status, stats.message = "failed", str(exc)
+        _emit_last(eng, emit)
+    except LeftDTM as exc:
+        stats.status, stats.message = "left_dtm", str(exc)
         _emit_last(eng, emit)
     except Exception as exc:
         if not caused_by_ctrl_c(exc):  # a Ctrl-C re-raised by Numba as a SystemError is still a Ctrl-C

@@ -55,7 +55,7 @@ class MonitorRow:
 class RunStats:
     """Statistics of a run, written to the HDF5 root and the report."""
 
-    status: str = "running"  # complete | stopped_at_rest | interrupted | failed | running
+    status: str = "running"  # complete | stopped_at_rest | left_dtm | interrupted | failed | running
     message: str = ""
     end_time: float = 0.0
     steps: int = 0

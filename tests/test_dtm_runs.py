@@ -271,6 +271,43 @@ def test_mass_reaching_nodata_is_removed(tmp_path):
     assert "left the DTM" not in ref.stats.message
 
 
+def test_whole_mass_off_the_dtm_ends_well(tmp_path):
+    """The block on the 30 deg plane that ends at x = 30 m, run through the
+    command line for 60 s: every particle goes over the edge (within about
+    7 s). A flow that runs out beyond the DTM is a result, not a failure:
+    status left_dtm, exit 0, snapshots.h5 complete (no partial file), the
+    report's removed volume equal to the release raster's (1e-6, float32) and finite
+    rasters."""
+    import h5py
+    import rasterio
+    from typer.testing import CliRunner
+
+    from debrisflow.cli import app
+
+    write_geotiff(tmp_path / "edge.tif", generated(inclined_plane(30.0), (0.0, 30.0), (-10.0, 10.0), 1.0))
+    case = _case_yaml(
+        tmp_path / "case.yaml", "{type: dtm, file: edge.tif}",
+        "{shape: rectangle, x_min: 3, x_max: 13, y_min: -4, y_max: 4}",
+        solid="{density: 2000, basal: {law: coulomb, friction_angle_deg: 20}}", spacing=0.5,
+        time="{end: 60}", extra="output: {plots: false}\n")
+    res = CliRunner().invoke(app, ["run", str(case), "--output", str(tmp_path / "out"), "--quiet"])
+    assert res.exit_code == 0, res.output
+    out = tmp_path / "out"
+    assert not (out / "snapshots.partial.h5").exists()
+    with h5py.File(out / "snapshots.h5") as f:
+        assert f.attrs["status"] == "left_dtm"
+    report = json.loads((out / "report.json").read_text())
+    run = report["run"]
+    assert run["status"] == "left_dtm" and "runs out beyond the DTM" in run["message"]
+    assert run["end_time_s"] < 60.0
+    release = report["terrain"]["release"]["volume_m3"]
+    assert abs(run["removed_volume"]["solid"] - release) <= 1e-6 * release  # float32 raster
+    for p in (out / "rasters").glob("*.tif"):
+        with rasterio.open(p) as src:
+            a = src.read(1, masked=True)
+            assert np.isfinite(a.compressed()).all(), p.name
+
+
 # ------------------------------------------------------------------ 4. rasters through api.run_case
 def test_rasters_round_trip_through_run_case(tmp_path):
     """``api.run_case`` on a YAML case: the V8 block (100 particles, spacing

@@ -21,7 +21,10 @@ REPORT_JSON = "report.json"
 REPORT_MD = "report.md"
 #: Root ``status`` values: a run that ended well, and one that did not. A file
 #: still saying 'running' was never finished (the process was killed).
-SUCCESS = ("complete", "stopped_at_rest")
+#: ``left_dtm``: the flow ran off the DTM's edge (or into NODATA) before the
+#: end time; its results up to then are complete, its runout reaches past the
+#: DTM.
+SUCCESS = ("complete", "stopped_at_rest", "left_dtm")
 FAILURE = ("interrupted", "failed")
 
 #: Optional per-phase snapshot datasets beyond records.SNAPSHOT_FIELDS that the

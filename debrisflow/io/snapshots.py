@@ -237,7 +237,7 @@ class SnapshotWriter:
 
     # ------------------------------------------------------------ ending
     def finish(self, stats: RunStats) -> Path:
-        """End a run. With ``stats.status`` complete or stopped_at_rest: write
+        """End a run. With ``stats.status`` in layout.SUCCESS: write
         the remaining rows, ``status``, ``run_stats`` and ``finished``, close, and
         atomically rename the partial file onto :attr:`path`; returns that path.
         Any other status is handed to :meth:`abort` (returns the partial path)."""
