@@ -189,6 +189,29 @@ def test_neighbour_list_equals_brute_force_other_set(dim):
     assert _listed(offs, nbr, nq) == _brute(qpos, qrad, nq, spos, srad)
 
 
+@pytest.mark.parametrize("dim", [1, 2])
+def test_far_runaway_coarsens_the_grid_instead_of_failing(dim):
+    """1,500 points of radius ~0.1 m in a few metres plus three 1e7 m away
+    (a runaway): level 0 at the bulk's cell would need ~1e16 cells. The
+    frame grows its cell to stay within max_cells (here 10,000) and the list
+    still equals brute force (where the old frame raised 'neighbour grid ...
+    too large')."""
+    rng = np.random.default_rng(20 + dim)
+    pos, rad = _random_set(rng, 1500, dim)
+    far = np.array([[1e7, 3e6], [-2e6, 8e6], [1e7 + 0.05, 3e6]])
+    if dim == 1:
+        far[:, 1] = 0.0
+    pos = np.vstack([pos, far])
+    rad = np.concatenate([rad, [0.1, 0.1, 0.1]])
+    x0, y0, cell, nx, ny = grid_frame([pos], [rad], max_cells=10_000)
+    assert nx[0] * ny[0] <= 10_000
+    g = build_grid(pos, rad, x0, y0, cell, nx, ny)
+    offs, nbr = neighbour_list(pos, rad, pos.shape[0], pos, g)
+    got = _listed(offs, nbr, pos.shape[0])
+    assert got == _brute(pos, rad, pos.shape[0], pos, rad)
+    assert got[-1] == {pos.shape[0] - 3, pos.shape[0] - 1}  # the two close runaways see each other
+
+
 def test_bulk_of_equal_radii_sits_on_one_level():
     """A lattice whose radii are equal up to round-off (1e-12 relative, as the
     l of a bulk at rest after a few Newton solves): every particle on level 0,

@@ -89,23 +89,38 @@ def _base_cell_jit(sample, dim, quantiles):
     return cell
 
 
-def grid_frame(pos_list, rad_list, max_cells=50_000_000):
+def grid_frame(pos_list, rad_list, max_cells=4_000_000):
     """Common origin, base cell and level sizes for several point sets.
 
-    The base cell is chosen by :func:`_base_cell` so that the bulk sits on level 0."""
+    The base cell is chosen by :func:`_base_cell` so that the bulk sits on
+    level 0. Where the points spread over so large an area that level 0
+    would need more than ``max_cells`` cells (a few particles far from the
+    rest), the base cell grows until it fits: the search stays exact (a scan
+    covers max(SUB, ceil(rad / cell)) cells, so larger cells only bring more
+    candidates), it is slower, and it never fails or exhausts memory."""
     allr = np.concatenate([r for r in rad_list if r.size]) if any(r.size for r in rad_list) else np.ones(1)
     flat = all(p.shape[0] == 0 or not p[:, 1].any() for p in pos_list)  # 1D: y = 0, one row of cells
+    xs = [p[:, 0] for p in pos_list if p.shape[0]]
+    ys = [p[:, 1] for p in pos_list if p.shape[0]]
     cell = _base_cell(allr, 1 if flat else 2)
+    if not xs:
+        return 0.0, 0.0, cell, np.ones(1, np.int64), np.ones(1, np.int64)
+    span_x = max(float(x.max()) for x in xs) - min(float(x.min()) for x in xs)
+    span_y = max(float(y.max()) for y in ys) - min(float(y.min()) for y in ys)
+
+    def level0_cells(c):  # nx * ny of level 0 below (the frame reaches one cell beyond the points)
+        return (math.floor((span_x + c) / c) + 2) * (math.floor((span_y + c) / c) + 2)
+
+    if level0_cells(cell) > max_cells:
+        cell = max(cell, math.sqrt((span_x + cell) * (span_y + cell) / max_cells), 3.0 * (span_x + cell) / max_cells)
+        while level0_cells(cell) > max_cells:
+            cell *= 1.25
     rmax = float(allr.max()) / SUB
     nlev = 1
     while cell * 2 ** (nlev - 1) < rmax and nlev < MAX_LEVELS:
         nlev += 1
     if cell * 2 ** (nlev - 1) < rmax:
         cell = rmax / 2 ** (nlev - 1)
-    xs = [p[:, 0] for p in pos_list if p.shape[0]]
-    ys = [p[:, 1] for p in pos_list if p.shape[0]]
-    if not xs:
-        return 0.0, 0.0, cell, np.ones(1, np.int64), np.ones(1, np.int64)
     x0 = min(float(x.min()) for x in xs) - cell
     y0 = min(float(y.min()) for y in ys) - cell
     wx = max(float(x.max()) for x in xs) - x0
@@ -116,11 +131,6 @@ def grid_frame(pos_list, rad_list, max_cells=50_000_000):
         ck = cell * 2**k
         nx[k] = int(math.floor(wx / ck)) + 2
         ny[k] = int(math.floor(wy / ck)) + 2
-    if nx[0] * ny[0] > max_cells:
-        raise ValueError(
-            f"neighbour grid of {nx[0]} x {ny[0]} cells (cell {cell:g} m) is too large: "
-            "particles are spread over a very large area compared with their spacing"
-        )
     return x0, y0, cell, nx, ny
 
 
