@@ -35,7 +35,9 @@ def _bump(X, Y):
 def _lake(pressure, end):
     return dict(
         dimension=2,
-        bed=dict(type="dtm", file="bump.tif", pressure=pressure),
+        # smoothing 0: the well-balancing is checked over the bump as given (the
+        # flow-scale Gaussian would flatten it to 0.1 m at this spacing)
+        bed=dict(type="dtm", file="bump.tif", pressure=pressure, smoothing=0.0),
         phases=dict(fluid=dict(density=1000.0)),
         initial=[dict(region=dict(shape="rectangle", x_min=0.5, x_max=24.5, y_min=-4.5, y_max=4.5),
                       surface_elevation=0.5, porosity=1.0)],

@@ -93,10 +93,25 @@ def test_mass_exact_and_outputs_finite(runs, phi, curv):
 
 
 def test_no_friction_no_gain():
-    """Frictionless (phi 0) with the curvature term on: the fastest test of
-    the bound: 20 s down the rough slope (speeds to ~90 m/s)."""
+    """Frictionless (phi 0) with the curvature term on, 20 s down the rough
+    slope (speeds to ~90 m/s): no particle above its source head."""
     run = run_dict(_case(0.0, True, end=20.0))
     assert run.stats.status == "complete", run.stats.message
+    assert _energy(run)["excess"]["head_m"] <= EXCESS_TOL, _energy(run)["excess"]
+
+
+@pytest.mark.parametrize("smoothing", ["auto", 0.0])
+def test_lone_particle_keeps_its_energy(smoothing):
+    """One particle alone (no pressure), frictionless, curvature on, 20 s
+    down the rough slope to 86 m/s, on the flow-scale bed and on the raw
+    cells: its head v^2/2g + z stays its start head to 0.05 m (measured 0.005
+    and 0.022 m; without the bed step limit, engine.BED_STEP, 0.64 and 65 m)."""
+    case = _case(0.0, True, end=20.0, smoothing=smoothing)
+    case["initial"] = [dict(region=dict(shape="rectangle", x_min=120.0, x_max=124.0, y_min=-2.0, y_max=2.0),
+                            height=0.01, porosity=0.0)]
+    run = run_dict(case)
+    assert run.stats.particles == {"solid": 1} and run.stats.status == "complete"
+    assert run.last.phases["solid"]["speed"][0] > 80.0
     assert _energy(run)["excess"]["head_m"] <= EXCESS_TOL, _energy(run)["excess"]
 
 
