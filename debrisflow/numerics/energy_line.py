@@ -10,18 +10,23 @@ slower one ahead of it, and a particle released low down may then move with
 the head of one released higher. So each particle carries its *source head*
 Z*: its start head z0 + v0^2/(2 g) at release, and at every step start the
 largest Z* among itself and the particles it touches (both phases; a
-daughter inherits its parent's). Energy only flows through contact, so no
-particle's head exceeds its source head by more than the pressure's own
-store: the Ritter front of a dam break of depth h0 runs at 2 sqrt(g h0) on
-a flat bed, a head of 2 h0. The bound, in metres of head:
+daughter inherits its parent's). Energy only flows through contact, so a
+particle's head exceeds its source head only by what the pressure passes
+it, its excess:
 
-    excess = v^2 / (2 g) + z - Z* <= 2 h0_max
+    excess = v^2 / (2 g) + z - Z*
 
-with v the speed along the surface and h0_max the deepest flow depth at
-release. z is the flow-scale bed's elevation (terrain.Terrain.sample), the
-one whose slope drives the particle: the bound is an identity of the model's
-equations, so a breach is a numerical error. (For a particle alone Z* is
-its own start head: the point-mass bound above.)
+with v the speed along the surface. z is the flow-scale bed's elevation
+(terrain.Terrain.sample), the one whose slope drives the particle. For a
+particle alone the excess is zero up to the time integration's error (the
+point-mass bound). For a flow it is the pressure's share: the Ritter front
+of a dam break of depth h0 from rest, on a flat bed or a uniform frictionless
+incline, runs at 2 sqrt(g h0) beyond free fall, an excess of exactly 2 h0.
+Where a mass already moving at V spreads without dropping further (released
+with a velocity, or arriving fast on flattening ground), its front gains
+about 2 V sqrt(g h) / g over the source head: the shallow-water equations'
+own behaviour, not an error. With Coulomb friction the excess measured on
+the real DTMs is zero (benchmarks/results/real_terrain.md).
 
 **The energy line.** Coulomb friction tan(phi) times the bed-normal weight
 dissipates g tan(phi) per metre travelled along a plane's fall line, where
