@@ -28,14 +28,15 @@ from debrisflow.verification.runner import run_dict  # noqa: E402
 W = 0.5
 SETTINGS = [
     ("cubic_spline", 1.2, None),
-    ("cubic_spline", 1.5, None),
     ("cubic_spline", 2.0, None),
     ("wendland_c2", 1.5, None),
     ("wendland_c2", 2.0, None),
-    ("cubic_spline", 1.2, 2.0),
-    ("cubic_spline", 1.5, 2.0),
-    ("cubic_spline", 2.0, 5.0),
+    ("cubic_spline", 1.2, 4.0),
+    ("wendland_c2", 2.0, 2.0),
+    ("wendland_c2", 2.0, 3.0),
+    ("wendland_c2", 2.0, 4.0),
     ("wendland_c2", 2.0, 5.0),
+    ("wendland_c2", 2.0, 6.0),
 ]
 
 
@@ -64,7 +65,9 @@ def main():
     e01, e001 = 2 * math.sqrt(g) - 3 * math.sqrt(0.1 * g), 2 * math.sqrt(g) - 3 * math.sqrt(0.01 * g)
     lines = [f"# 2D channel dam break: the stretched front ({time.strftime('%Y-%m-%d')})", "",
              f"Exact fronts: h = 0.1 m at {e01:.2f} m, h = 1 cm at {e001:.2f} m. "
-             "Command: `python benchmarks/channel_front_2d.py`.", "",
+             "Command: `python benchmarks/channel_front_2d.py`. Splitting: a particle stretched along its velocity "
+             "(numerics/splitting.py) whose plan area exceeds the given multiple of dx^2 becomes two. One run each "
+             "(wall times single numbers on a shared machine: compare within the table).", "",
              "| kernel | eta | split above (dx^2) | L1 | front 0.1 m (m) | front 1 cm (m) | particles | steps | wall (s) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for kernel, eta, split in SETTINGS:

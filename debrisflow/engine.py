@@ -44,7 +44,7 @@ from .numerics.local_step import explicit_sources, local_update
 from .numerics.neighbours import (ScanBuffer, build_grid, grid_frame, max_distance, neighbour_list, splice_rows,
                                   transpose)
 from .numerics.energy_line import EnergyLine
-from .numerics.splitting import split
+from .numerics.splitting import split, stretched
 from .numerics.surface import surface_speed, surface_terms, zero_non_finite
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
 from .records import MonitorRow, RunStats, Snapshot, caused_by_ctrl_c
@@ -668,24 +668,28 @@ class Engine:
         return out, out2
 
     def split_stretched(self, ev) -> Dict[str, int]:
-        """Split the particles stretched beyond setup.split_area (numerics/splitting.py)
-        within each phase's particle budget; returns the number split per phase."""
+        """Split in two the particles stretched along their velocity beyond
+        setup.split_area (numerics/splitting.py), within each phase's particle
+        budget (the most stretched first); returns the number split per phase."""
         s = self.s
         done = {}
         for k in self.names:
             e = ev[k]
             room = int(s.split_max_factor * self.n_initial[k]) - self.V[k].size
             area = self.V[k] / e.h
-            mask = (area > s.split_area) & (e.h > s.split_min_h)
-            m = int(mask.sum())
-            if m == 0 or room < 6:
+            cand = np.nonzero((area > s.split_area) & (e.h > s.split_min_h))[0]
+            if cand.size == 0 or room < 1:
                 continue
-            if 6 * m > room:  # the most stretched first
-                keep = np.argsort(-np.where(mask, area, -1.0))[: room // 6]
-                mask = np.zeros_like(mask)
-                mask[keep] = True
+            offs, nbr = e.own
+            ok, s_par = stretched(cand, e.pos, self.vel[k], self.V[k], e.h, offs, nbr)
+            cand, s_par = cand[ok], s_par[ok]
+            if cand.size > room:
+                first = np.argsort(-area[cand])[:room]
+                cand, s_par = cand[first], s_par[first]
+            if cand.size == 0:
+                continue
             pos, vel, V, l, l0, parent = split(self.pos[k], self.vel[k], self.V[k], e.h, self.l[k], self.l0[k],
-                                               mask, s.eta)
+                                               cand, s_par, s.eta)
             if self.has_walls:
                 enforce(pos, vel, self.pos[k][parent], s.walls_1d, s.walls_2d)
             self.pos[k], self.vel[k], self.V[k], self.l[k], self.l0[k] = pos, vel, V, l, l0
@@ -694,7 +698,7 @@ class Engine:
             self._g_n[k] = np.ascontiguousarray(self._g_n[k][parent])
             if self.energy is not None:
                 self.energy.take(k, parent, removal=False)
-            done[k] = int(mask.sum())
+            done[k] = int(cand.size)
         if done:
             self._reset_sleep()
         return done

@@ -66,7 +66,7 @@ class RunStats:
     removed: Dict[str, int] = field(default_factory=dict)  # particles that left the DTM / reached NODATA
     removed_volume: Dict[str, float] = field(default_factory=dict)  # their volume (m^3)
     eroded_volume: Dict[str, float] = field(default_factory=dict)  # bed entrained into each phase (m^3)
-    splits: Dict[str, int] = field(default_factory=dict)  # particles split into 7 (2D stretched fronts)
+    splits: Dict[str, int] = field(default_factory=dict)  # particles split in two (2D stretched fronts)
     stage_times: Dict[str, float] = field(default_factory=dict)  # wall time per stage of the loop (s)
     particle_steps: int = 0  # particles times steps, all phases
     asleep_particle_steps: int = 0  # of which skipped asleep (numerics.sleeping)

@@ -348,7 +348,7 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         stop_min_height=stop.min_height if stop else 0.0, max_steps=t.max_steps,
         front_threshold=out.front_threshold, deposit_speed=out.deposit_speed, runout_direction=rd,
         threads=num.threads,
-        split_enabled=num.splitting.enabled and d == 2,
+        split_enabled=bool(num.splitting.enabled) and d == 2,
         split_area=num.splitting.area_ratio * dx * dx, split_min_h=num.splitting.min_height,
         split_max_factor=num.splitting.max_particles_factor,
         sleep_after=num.sleeping.after_steps if num.sleeping.enabled else 0, phases=phases,

@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
+from debrisflow.config.schema import Case
 from debrisflow.diagnostics import fronts
-from debrisflow.numerics.splitting import N_DAUGHTERS, split
+from debrisflow.numerics.splitting import N_DAUGHTERS, spacing_across, split, stretched
+from debrisflow.verification.exact import relative_l1, ritter
 from debrisflow.verification.runner import run_dict
 
 
@@ -13,29 +15,76 @@ def test_split_keeps_mass_momentum_and_centre():
     n = 50
     pos = rng.random((n, 2)) * 10
     vel = rng.normal(size=(n, 2))
+    vel[0] = 0.0  # no velocity: split along x
     V = rng.random(n) + 0.5
     h = rng.random(n) + 0.1
     l = np.full(n, 0.3)
-    mask = rng.random(n) < 0.4
-    P, U, W, L, L0, parent = split(pos, vel, V, h, l, l.copy(), mask, 1.2)
-    assert P.shape[0] == n + 6 * mask.sum()
+    idx = np.nonzero(rng.random(n) < 0.4)[0]
+    idx = np.union1d(idx, [0])
+    s_par = rng.random(idx.size) + 0.2
+    P, U, W, L, L0, parent = split(pos, vel, V, h, l, l.copy(), idx, s_par, 1.2)
+    assert P.shape[0] == n + (N_DAUGHTERS - 1) * idx.size
     assert W.sum() == pytest.approx(V.sum(), rel=1e-14)
     assert np.allclose((W[:, None] * U).sum(axis=0), (V[:, None] * vel).sum(axis=0), rtol=1e-13, atol=1e-13)
     assert np.allclose((W[:, None] * P).sum(axis=0), (V[:, None] * pos).sum(axis=0), rtol=1e-13)
-    # daughters: a seventh of the volume each, smoothing length shrunk by sqrt(7)
-    d = np.nonzero(np.isin(parent, np.nonzero(mask)[0]))[0]
+    # daughters: half the volume each, l shrunk by sqrt(2), s_par / 2 apart along the velocity
+    d = np.nonzero(np.isin(parent, idx))[0]
     assert np.allclose(W[d], V[parent[d]] / N_DAUGHTERS)
     assert np.allclose(L[d], 1.2 * np.sqrt(V[parent[d]] / N_DAUGHTERS / h[parent[d]]))
+    pair = P[d].reshape(-1, 2, 2)
+    gap = pair[:, 1] - pair[:, 0]
+    assert np.allclose(np.hypot(gap[:, 0], gap[:, 1]), s_par / 2)
+    e = vel[idx] / np.maximum(np.hypot(vel[idx, 0], vel[idx, 1]), 1e-300)[:, None]
+    e[0] = (1.0, 0.0)
+    assert np.allclose(gap[:, 0] * e[:, 1] - gap[:, 1] * e[:, 0], 0.0, atol=1e-12)
 
 
-def test_splitting_rejected_in_1d():
-    from debrisflow.config.schema import Case
+def _lattice(sx, sy, nx=7, ny=7):
+    x, y = np.meshgrid(np.arange(nx) * sx, np.arange(ny) * sy)
+    pos = np.ascontiguousarray(np.c_[x.ravel(), y.ravel()])
+    n = pos.shape[0]
+    r = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
+    nbr = [np.nonzero(r[i] < 3.0 * max(sx, sy))[0] for i in range(n)]
+    offs = np.concatenate([[0], np.cumsum([a.size for a in nbr])]).astype(np.int64)
+    return pos, offs, np.concatenate(nbr).astype(np.int64)
 
+
+def test_a_sheet_stretched_along_its_velocity_is_split_and_an_isotropic_one_is_not():
+    """Rows 0.05 m apart, particles 0.5 m apart along x, moving along x: the
+    spacing across is the row distance and the particle counts as stretched
+    (extent along the flow A / s_perp = 0.5 m, 10x); the same lattice moving
+    along y is compressed along its velocity, not stretched; a square lattice
+    (radial spreading) is not stretched either."""
+    pos, offs, nbr = _lattice(0.5, 0.05)
+    n = pos.shape[0]
+    V, h = np.full(n, 0.5 * 0.05 * 0.2), np.full(n, 0.2)  # plan area = the lattice cell
+    centre = np.array([n // 2])
+    along_x = np.tile([2.0, 0.0], (n, 1))
+    assert spacing_across(centre, pos, along_x, offs, nbr)[0] == pytest.approx(0.05)
+    ok, s_par = stretched(centre, pos, along_x, V, h, offs, nbr)
+    assert ok[0] and s_par[0] == pytest.approx(0.5)  # 10:1, within the 16:1 clip
+    ok, _ = stretched(centre, pos, np.tile([0.0, 2.0], (n, 1)), V, h, offs, nbr)
+    assert not ok[0]
+    pos, offs, nbr = _lattice(0.2, 0.2)
+    ok, _ = stretched(centre, pos, np.tile([1.0, 1.0], (n, 1)), np.full(n, 0.04 * 0.2), h, offs, nbr)
+    assert not ok[0]
+    ok, _ = stretched(centre, pos, np.zeros((n, 2)), V, h, offs, nbr)  # at rest: never
+    assert not ok[0]
+
+
+def _base(dimension, numerics):
+    region = (dict(shape="interval", x_min=0, x_max=1) if dimension == 1 else
+              dict(shape="rectangle", x_min=0, x_max=1, y_min=0, y_max=1))
+    return dict(dimension=dimension, phases=dict(fluid=dict(density=1000.0)),
+                initial=[dict(region=region, h_s=0, h_w=1)], numerics=numerics, time=dict(end=1.0))
+
+
+def test_splitting_opt_in_and_2d_only():
+    assert Case.model_validate(_base(2, dict(particle_spacing=0.1))).numerics.splitting.enabled is False
+    assert Case.model_validate(
+        _base(2, dict(particle_spacing=0.1, splitting=dict(enabled=True)))).numerics.splitting.enabled is True
     with pytest.raises(ValueError, match="splitting.enabled is for 2D"):
-        Case.model_validate(dict(dimension=1, phases=dict(fluid=dict(density=1000.0)),
-                                 initial=[dict(region=dict(shape="interval", x_min=0, x_max=1), h_s=0, h_w=1)],
-                                 numerics=dict(particle_spacing=0.1, splitting=dict(enabled=True)),
-                                 time=dict(end=1.0)))
+        Case.model_validate(_base(1, dict(particle_spacing=0.1, splitting=dict(enabled=True))))
 
 
 def _channel(enabled):
@@ -46,23 +95,42 @@ def _channel(enabled):
         initial=[dict(region=dict(shape="rectangle", x_min=-10, x_max=0, y_min=0, y_max=W), h_s=0, h_w=1.0)],
         walls=[dict(type="polyline", points=[[-10, 0], [20, 0]]), dict(type="polyline", points=[[-10, W], [20, W]]),
                dict(type="polyline", points=[[-10, 0], [-10, W]])],
-        numerics=dict(particle_spacing=0.05, kernel="cubic_spline", smoothing_ratio=1.2,
-                      splitting=dict(enabled=enabled)), time=dict(end=1.0)))
+        numerics=dict(particle_spacing=0.05, splitting=dict(enabled=enabled)), time=dict(end=1.0)))
     f = run.last.phases["fluid"]
     front = fronts(f["position"][:, :1], f["height"], f["volume"], np.array([1.0]), 0.01)[1]
     return run, f, front
 
 
 def test_splitting_carries_the_stalled_channel_front():
-    """Cubic spline, smoothing ratio 1.2: without splitting the channel front
-    stalls about 2 m short of the exact 1 cm front (5.32 m); with it the front
-    gets there (measured 6.6 m, the noise of the daughters thickens the tip).
-    Mass and particle bookkeeping exact."""
+    """The 2D defaults (Wendland C2, smoothing ratio 2): without splitting the
+    channel's thin part stalls, its leading particles 0.14 m deep at 4.07 m
+    against the exact 1 cm front 5.32 m; with splitting (its defaults) the 1 cm
+    front is at 5.27 m (asserted within 3 %) and the relative L1 error of
+    depth halves (9.9e-3 to 5.0e-3, asserted <= 6e-3), with 9.5 % more
+    particles. Mass and particle bookkeeping exact, every particle in the
+    channel."""
     _, f_off, front_off = _channel(False)
     run, f_on, front_on = _channel(True)
-    assert front_off < 4.0
-    assert 5.0 < front_on < 7.5
-    assert run.stats.splits.get("fluid", 0) > 0
-    assert f_on["volume"].size == 2000 + 6 * run.stats.splits["fluid"]
+    assert front_off < 4.3
+    assert abs(front_on / 5.32 - 1.0) <= 0.03
+    x = f_on["position"][:, 0]
+    assert relative_l1(f_on["height"], ritter(x, run.last.time)[0], f_on["volume"]) <= 6.0e-3
+    assert 0 < run.stats.splits["fluid"] <= 2000 * 2
+    assert f_on["volume"].size == 2000 + (N_DAUGHTERS - 1) * run.stats.splits["fluid"]
     assert f_on["volume"].sum() == pytest.approx(f_off["volume"].sum(), rel=1e-12)
     assert f_on["position"][:, 1].min() >= 0.0 and f_on["position"][:, 1].max() <= 0.5
+
+
+def test_splitting_stops_at_its_particle_budget():
+    """max_particles_factor bounds the count: at 1.05 the channel ends with at
+    most 2,100 particles (the most stretched split first)."""
+    W = 0.5
+    run = run_dict(dict(
+        dimension=2, phases=dict(fluid=dict(density=1000.0)),
+        initial=[dict(region=dict(shape="rectangle", x_min=-10, x_max=0, y_min=0, y_max=W), h_s=0, h_w=1.0)],
+        walls=[dict(type="polyline", points=[[-10, 0], [20, 0]]), dict(type="polyline", points=[[-10, W], [20, W]]),
+               dict(type="polyline", points=[[-10, 0], [-10, W]])],
+        numerics=dict(particle_spacing=0.05,
+                      splitting=dict(enabled=True, area_ratio=2.0, max_particles_factor=1.05)),
+        time=dict(end=1.0)))
+    assert 2000 < run.last.phases["fluid"]["volume"].size <= 2100

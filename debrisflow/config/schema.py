@@ -515,23 +515,26 @@ class Splitting(Strict):
 
     enabled: bool = Field(
         False,
-        description="Split stretched particles (2D only; in 1D l grows freely). Opt-in: in a channel dam "
-        "break it carries the thin front to (and 1.3 m past) the exact 1 cm front that it otherwise stalls "
-        "2 m short of, but adds noise behind it (README, known limitations). Default false.",
+        description="Split in two the particles a 2D flow stretches along its velocity (2D only; in 1D l grows "
+        "freely). Without it the thin front stalls where the particles outgrow their isotropic kernels (the "
+        "channel dam break's 1 cm front 4.07 m against 5.32 m exact; 5.27 m with it, and half the L1 error). "
+        "Opt-in: on real terrain it costs about 3x the wall time and a split on a slope can raise a daughter's "
+        "head above its source (docs/accuracy.md, known limitations). Default false.",
     )
     area_ratio: float = Field(
-        2.0,
+        4.0,
         gt=1.0,
         le=100.0,
-        description="Split a particle whose plan area V/h exceeds this multiple of dx^2 (-). Default 2.",
+        description="Split a stretched particle whose plan area V/h exceeds this multiple of dx^2 (-). Default 4 "
+        "(benchmarks/results/channel_front_2d.md).",
     )
     min_height: float = Field(
         1.0e-3, gt=0.0, description="Never split particles thinner than this (m). Default 1e-3."
     )
     max_particles_factor: float = Field(
-        20.0,
+        3.0,
         ge=1.0,
-        description="Stop splitting once a phase has this many times its initial particles (-). Default 20.",
+        description="Stop splitting once a phase has this many times its initial particles (-). Default 3.",
     )
 
 
@@ -627,8 +630,8 @@ class Numerics(Strict):
     )
     splitting: Splitting = Field(
         default_factory=Splitting,
-        description="Particle splitting at stretched 2D fronts (Vacondio et al. 2013): each split particle "
-        "becomes 7 of a seventh of its volume (centre and hexagon), mass and momentum exactly kept.",
+        description="Particle splitting at stretched 2D fronts (after Vacondio et al. 2013): a particle "
+        "stretched along its velocity becomes two of half its volume, mass and momentum exactly kept.",
     )
     sleeping: Sleeping = Field(
         default_factory=Sleeping,
