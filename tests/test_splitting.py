@@ -52,7 +52,7 @@ def _lattice(sx, sy, nx=7, ny=7):
 def test_a_sheet_stretched_along_its_velocity_is_split_and_an_isotropic_one_is_not():
     """Rows 0.05 m apart, particles 0.5 m apart along x, moving along x: the
     spacing across is the row distance and the particle counts as stretched
-    (extent along the flow A / s_perp = 0.5 m, 10x); the same lattice moving
+    (extent along the flow A / s_perp = 0.5 m, 10x, taken as 4:1); the same lattice moving
     along y is compressed along its velocity, not stretched; a square lattice
     (radial spreading) is not stretched either."""
     pos, offs, nbr = _lattice(0.5, 0.05)
@@ -62,7 +62,7 @@ def test_a_sheet_stretched_along_its_velocity_is_split_and_an_isotropic_one_is_n
     along_x = np.tile([2.0, 0.0], (n, 1))
     assert spacing_across(centre, pos, along_x, offs, nbr)[0] == pytest.approx(0.05)
     ok, s_par = stretched(centre, pos, along_x, V, h, offs, nbr)
-    assert ok[0] and s_par[0] == pytest.approx(0.5)  # 10:1, within the 16:1 clip
+    assert ok[0] and s_par[0] == pytest.approx(2.0 * np.sqrt(0.5 * 0.05))  # 10:1, clipped to 4:1
     ok, _ = stretched(centre, pos, np.tile([0.0, 2.0], (n, 1)), V, h, offs, nbr)
     assert not ok[0]
     pos, offs, nbr = _lattice(0.2, 0.2)
@@ -105,8 +105,8 @@ def test_splitting_carries_the_stalled_channel_front():
     """The 2D defaults (Wendland C2, smoothing ratio 2): without splitting the
     channel's thin part stalls, its leading particles 0.14 m deep at 4.07 m
     against the exact 1 cm front 5.32 m; with splitting (its defaults) the 1 cm
-    front is at 5.27 m (asserted within 3 %) and the relative L1 error of
-    depth halves (9.9e-3 to 5.0e-3, asserted <= 6e-3), with 9.5 % more
+    front is at 5.30 m (asserted within 3 %) and the relative L1 error of
+    depth halves (9.9e-3 to 5.1e-3, asserted <= 6e-3), with 9 % more
     particles. Mass and particle bookkeeping exact, every particle in the
     channel."""
     _, f_off, front_off = _channel(False)

@@ -12,7 +12,9 @@ velocity, s_par = A / s_perp, is at least ``STRETCH`` times its spacing across
 the velocity, s_perp. s_perp is the distance to the nearest neighbour in the
 cone within 45 deg of the normal to the velocity (the next row of particles;
 ``spacing_across``), and s_par is clipped to [sqrt(A), MAX_ASPECT sqrt(A)]
-(isotropic at least, at most 16:1). A radially spreading sheet (V6) grows its
+(isotropic at least, at most 4:1: a longer reach puts the daughters on
+bed the parent never saw, and on the rough slope a frictionless mass gains
+head: 24.6 m at 16:1, 3.7 m at 4:1). A radially spreading sheet (V6) grows its
 area isotropically and is not split.
 
 Split. The particle becomes two of half its volume at +-s_par / 4 along the
@@ -34,7 +36,7 @@ import numpy as np
 
 N_DAUGHTERS = 2
 STRETCH = 2.0  # s_par / s_perp at and above which a particle counts as stretched (-)
-MAX_ASPECT = 4.0  # s_par <= MAX_ASPECT sqrt(A): at most 16:1 (-)
+MAX_ASPECT = 2.0  # s_par <= MAX_ASPECT sqrt(A): at most 4:1 (-)
 
 
 @nb.njit(cache=True)
