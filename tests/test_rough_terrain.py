@@ -100,6 +100,19 @@ def test_no_friction_no_gain():
     assert _energy(run)["excess"]["head_m"] <= EXCESS_TOL, _energy(run)["excess"]
 
 
+def test_no_friction_no_gain_with_splitting():
+    """The same with particle splitting on (numerics.splitting): the
+    daughters, two per stretched particle along its velocity, one up the
+    slope and one down, keep the bound (each starts from its parent's head
+    moved to its own bed, the pair's shifts summing to zero)."""
+    case = _case(0.0, True, end=20.0)
+    case["numerics"]["splitting"] = dict(enabled=True)
+    run = run_dict(case)
+    assert run.stats.status == "complete", run.stats.message
+    assert run.stats.splits.get("solid", 0) > 50
+    assert _energy(run)["excess"]["head_m"] <= EXCESS_TOL, _energy(run)["excess"]
+
+
 @pytest.mark.parametrize("smoothing", ["auto", 0.0])
 def test_lone_particle_keeps_its_energy(smoothing):
     """One particle alone (no pressure), frictionless, curvature on, 20 s

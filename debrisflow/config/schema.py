@@ -518,8 +518,8 @@ class Splitting(Strict):
         description="Split in two the particles a 2D flow stretches along its velocity (2D only; in 1D l grows "
         "freely). Without it the thin front stalls where the particles outgrow their isotropic kernels (the "
         "channel dam break's 1 cm front 4.07 m against 5.32 m exact; 5.30 m with it, and half the L1 error). "
-        "Opt-in: on real terrain it costs about 2.6x the wall time and a split on a slope can raise a daughter's "
-        "head above its source (docs/accuracy.md, known limitations). Default false.",
+        "Opt-in: on real terrain it costs about 2.6x the wall time for the same travel angle (docs/accuracy.md, "
+        "known limitations). Default false.",
     )
     area_ratio: float = Field(
         4.0,

@@ -159,6 +159,15 @@ class EnergyLine:
             d[k] = np.ascontiguousarray(d[k][keep])
         self.removed |= removal
 
+    def shift(self, k: str, dz: np.ndarray) -> None:
+        """Move the source heads and start elevations of phase k by ``dz`` (m):
+        a split particle's daughters, placed symmetrically about it, start from
+        its state on their own bed, one daughter's gain of elevation being the
+        other's loss (the engine gives each pair shifts that sum to zero, so
+        what a pair gains on a curved bed still counts as excess)."""
+        self.start[k] = self.start[k] + dz
+        self.z0[k] = self.z0[k] + dz
+
     def angles(self) -> Dict[str, Optional[float]]:
         """The two travel angles (deg) of the mass so far; None once mass has
         left the DTM or before it has moved."""

@@ -12,16 +12,18 @@ velocity, s_par = A / s_perp, is at least ``STRETCH`` times its spacing across
 the velocity, s_perp. s_perp is the distance to the nearest neighbour in the
 cone within 45 deg of the normal to the velocity (the next row of particles;
 ``spacing_across``), and s_par is clipped to [sqrt(A), MAX_ASPECT sqrt(A)]
-(isotropic at least, at most 4:1: a longer reach puts the daughters on
-bed the parent never saw, and on the rough slope a frictionless mass gains
-head: 24.6 m at 16:1, 3.7 m at 4:1). A radially spreading sheet (V6) grows its
+(isotropic at least, at most 4:1, which keeps the daughters within a
+quarter of their parent's support and carries the channel's front as far as
+16:1 does). A radially spreading sheet (V6) grows its
 area isotropically and is not split.
 
 Split. The particle becomes two of half its volume at +-s_par / 4 along the
 velocity (the centroids of the two halves of a segment of length s_par), with
 its velocity, so each phase's mass, momentum and centre of mass are exactly
 kept; their smoothing lengths start at eta sqrt(V/2 / h) and Newton refines
-them. Two daughters, not Vacondio's seven on a hexagon: the particle is short
+them. On a DTM the pair's potential energy is its parent's (to second order in
+the bed's curvature), one daughter's rise being the other's fall: the energy
+check (numerics/energy_line.py, ``shift``) moves their source heads with them. Two daughters, not Vacondio's seven on a hexagon: the particle is short
 of neighbours along one direction only, and refining across it adds particles
 (and noise) where the kernel already resolves the flow
 (benchmarks/results/channel_front_2d.md compares them).
