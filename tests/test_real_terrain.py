@@ -144,6 +144,11 @@ def _marks(n, phi, c):
 
 MATRIX = [pytest.param(n, phi, c, 5.0, marks=_marks(n, phi, c), id=f"full-{n}-phi{phi:g}-{'on' if c else 'off'}-5m")
           for n in DTMS for phi in (15.0, 25.0, 35.0) for c in (False, True) if (n, phi, c) not in _IN_DEFAULT]
+# The open defect at 2.5 m (benchmarks/results/real_terrain_2p5.md): one particle
+# at 164 m/s where free fall from its source gives 102 m/s at t = 22 s.
+MATRIX.append(pytest.param("kot", 25.0, True, 2.5, id="full-kot-phi25-on-2.5m", marks=[
+    _needs("kot"), _FULL_ONLY, pytest.mark.xfail(strict=True, raises=AssertionError,
+                                                 reason="energy bound broken: excess 843 m of head (issue 12)")]))
 
 
 @pytest.mark.parametrize("name, phi, curvature, spacing", DEFAULT + MATRIX)
