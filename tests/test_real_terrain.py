@@ -154,8 +154,9 @@ MATRIX.append(pytest.param("kot", 25.0, True, 2.5, id="full-kot-phi25-on-2.5m", 
 @pytest.mark.parametrize("name, phi, curvature, spacing", DEFAULT + MATRIX)
 def test_real_dtm_bounds_and_energy_line(name, phi, curvature, spacing):
     run = _run(name, phi, curvature, spacing)
-    _check_bounds(run)
-    _check_angle(run, phi, curvature)
+    removed = _check_bounds(run)
+    d = _check_angle(run, phi, curvature)
+    assert (d is None) == (removed > 0.0), (d, removed)  # an angle exactly where the mass stayed
 
 
 def _lone_particle(name, end=120.0):

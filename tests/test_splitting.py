@@ -87,15 +87,19 @@ def test_splitting_opt_in_and_2d_only():
         Case.model_validate(_base(1, dict(particle_spacing=0.1, splitting=dict(enabled=True))))
 
 
-def _channel(enabled):
+def _channel_case(splitting):
     """Ritter dam break in a 0.5 m channel, dx = 0.05 m, t = 1 s (exact 1 cm front 5.32 m)."""
     W = 0.5
-    run = run_dict(dict(
+    return dict(
         dimension=2, phases=dict(fluid=dict(density=1000.0)),
         initial=[dict(region=dict(shape="rectangle", x_min=-10, x_max=0, y_min=0, y_max=W), h_s=0, h_w=1.0)],
         walls=[dict(type="polyline", points=[[-10, 0], [20, 0]]), dict(type="polyline", points=[[-10, W], [20, W]]),
                dict(type="polyline", points=[[-10, 0], [-10, W]])],
-        numerics=dict(particle_spacing=0.05, splitting=dict(enabled=enabled)), time=dict(end=1.0)))
+        numerics=dict(particle_spacing=0.05, splitting=splitting), time=dict(end=1.0))
+
+
+def _channel(enabled):
+    run = run_dict(_channel_case(dict(enabled=enabled)))
     f = run.last.phases["fluid"]
     front = fronts(f["position"][:, :1], f["height"], f["volume"], np.array([1.0]), 0.01)[1]
     return run, f, front
@@ -124,13 +128,5 @@ def test_splitting_carries_the_stalled_channel_front():
 def test_splitting_stops_at_its_particle_budget():
     """max_particles_factor bounds the count: at 1.05 the channel ends with at
     most 2,100 particles (the most stretched split first)."""
-    W = 0.5
-    run = run_dict(dict(
-        dimension=2, phases=dict(fluid=dict(density=1000.0)),
-        initial=[dict(region=dict(shape="rectangle", x_min=-10, x_max=0, y_min=0, y_max=W), h_s=0, h_w=1.0)],
-        walls=[dict(type="polyline", points=[[-10, 0], [20, 0]]), dict(type="polyline", points=[[-10, W], [20, W]]),
-               dict(type="polyline", points=[[-10, 0], [-10, W]])],
-        numerics=dict(particle_spacing=0.05,
-                      splitting=dict(enabled=True, area_ratio=2.0, max_particles_factor=1.05)),
-        time=dict(end=1.0)))
+    run = run_dict(_channel_case(dict(enabled=True, area_ratio=2.0, max_particles_factor=1.05)))
     assert 2000 < run.last.phases["fluid"]["volume"].size <= 2100
