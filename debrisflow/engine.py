@@ -123,7 +123,8 @@ class PhaseEval:
 class Geometry:
     """The bed under each real particle at one evaluation (numerics/surface.py):
     g_n bed-normal gravity (friction), g_p = g_n cos (pressure, multiplies the
-    summation height), g_t driving gravity (N x 2), and on a DTM the inverse
+    summation height; its centripetal part bounded, numerics/surface.py), g_t
+    driving gravity (N x 2), and on a DTM the inverse
     metric (N x 3), cos(theta), grad Z (N x 2) and Z."""
 
     gn: np.ndarray

@@ -624,3 +624,29 @@ def test_large_arrays_reuse_freed_memory():
     del a
     b = np.empty(n)
     assert np.count_nonzero(b[1024:] == 7.0) > 0.99 * (n - 1024)
+
+
+def test_centripetal_load_full_in_friction_bounded_in_pressure():
+    """surface_terms on a 30 deg slope, a hollow of curvature Z_xx: at low
+    speed the centripetal gravity cos q enters g_n and the pressure gravity
+    g_p = g_n cos alike; where it exceeds g cos (a flow meeting a wall) g_n
+    keeps all of it (friction) and the pressure at most 2 g cos of it
+    (numerics/surface.py, PRESSURE_CENTRIPETAL_MAX); over a crest g_n stops
+    at 0."""
+    from debrisflow.numerics.surface import PRESSURE_CENTRIPETAL_MAX, surface_terms
+
+    g, t = 9.81, math.tan(math.radians(30.0))
+    speeds = np.array([2.0, 40.0, 40.0])
+    zxx = np.array([0.1, 0.1, -0.1])
+    n = speeds.size
+    vel = np.column_stack([speeds, np.zeros(n)])
+    zx, zy, zxy, zyy = np.full(n, t), np.zeros(n), np.zeros(n), np.zeros(n)
+    cos, gn, gp = np.empty(n), np.empty(n), np.empty(n)
+    gt, ginv = np.empty((n, 2)), np.empty((n, 3))
+    surface_terms(zx, zy, zxx, zxy, zyy, vel, n, g, True, cos, gn, gp, gt, ginv)
+    c = math.cos(math.radians(30.0))
+    q = zxx * speeds**2
+    assert gn[0] == pytest.approx(g * c + c * q[0]) and gp[0] == pytest.approx(gn[0] * c)
+    assert gn[1] == pytest.approx(g * c + c * q[1])  # 17 g: friction takes all of it
+    assert gp[1] == pytest.approx((1.0 + PRESSURE_CENTRIPETAL_MAX) * g * c * c)
+    assert gn[2] == 0.0 and gp[2] == 0.0

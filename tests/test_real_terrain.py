@@ -24,7 +24,8 @@ total normal stress, bed.smoothing auto) runs to rest or off the DTM, and:
   xfails in the matrix, with the measured numbers).
 
 The default set runs every DTM at phi 35 (the mass stays on all of them) at
-10 m spacing, kot at 5 m, and the lone particles, in about 100 s. ``DEBRISFLOW_REAL_TERRAIN=full``
+10 m spacing, kot at 5 m (and at 2.5 m where its flow meets a gully wall),
+and the lone particles, in about 60 s. ``DEBRISFLOW_REAL_TERRAIN=full``
 adds the matrix of benchmarks/real_terrain.py at 5 m: phi 15, 25, 35, curvature
 on and off, on every DTM (about 15 min; its table is
 benchmarks/results/real_terrain.md).
@@ -144,11 +145,21 @@ def _marks(n, phi, c):
 
 MATRIX = [pytest.param(n, phi, c, 5.0, marks=_marks(n, phi, c), id=f"full-{n}-phi{phi:g}-{'on' if c else 'off'}-5m")
           for n in DTMS for phi in (15.0, 25.0, 35.0) for c in (False, True) if (n, phi, c) not in _IN_DEFAULT]
-# The open defect at 2.5 m (benchmarks/results/real_terrain_2p5.md): one particle
-# at 164 m/s where free fall from its source gives 102 m/s at t = 22 s.
-MATRIX.append(pytest.param("kot", 25.0, True, 2.5, id="full-kot-phi25-on-2.5m", marks=[
-    _needs("kot"), _FULL_ONLY, pytest.mark.xfail(strict=True, raises=AssertionError,
-                                                 reason="energy bound broken: excess 843 m of head (issue 12)")]))
+
+
+@_needs("kot")
+def test_flow_meeting_a_gully_wall_keeps_the_energy_bound():
+    """kot at 2.5 m spacing, phi 25, curvature on: at t = 21-22 s the flow
+    meets a gully wall at 45 m/s where the flow-scale bed gives a centripetal
+    load of 24 g. With all of it in the pressure the pressure fed on the
+    particles' own speeds and one particle ran away (164 m/s against 102 m/s
+    of free fall, an excess of 843 m of head; 3,900 m/s in another run); the
+    pressure now keeps at most g cos of centripetal gravity and friction all
+    of it (numerics/surface.py). Measured: excess 0, travel angle - phi
+    +4.82 deg (a known miss of the curvature-on band, not asserted here)."""
+    run = _run("kot", 25.0, True, 2.5)
+    removed = _check_bounds(run)
+    assert removed == 0.0 and run.stats.energy["centre_of_mass_deg"] > 25.0
 
 
 @pytest.mark.parametrize("name, phi, curvature, spacing", DEFAULT + MATRIX)

@@ -27,6 +27,17 @@ keeps its energy over any terrain). ``bed.curvature`` switches only the
 centripetal part cos q of g_n, which loads the bed (pressure and friction)
 in hollows and unloads it over crests.
 
+The pressure's share of that load is bounded: g_p = min(g_n, (1 +
+PRESSURE_CENTRIPETAL_MAX) g cos) cos. The centripetal part makes the pressure
+depend on the particles' own speeds, so it has no potential: a faster
+particle pressed into a hollow pushes its neighbours harder and they speed
+up in turn. Within the thin-layer ordering (q of the order of g) that stays
+small; a flow meeting a gully wall at 45 m/s (kot at 2.5 m spacing:
+g_n = 24 g) fed it into a runaway to 3,900 m/s. Beyond one g the
+depth-averaged pressure is not the model's any more (the flow runs up or
+separates), so the pressure keeps at most g cos of centripetal gravity while
+friction takes the whole of g_n (it can only take energy away).
+
 On a plane (s constant, Hess Z = 0) this is exactly the slope-aligned
 Savage-Hutter system written in map coordinates (x_map = x_slope cos along
 the slope): g cos(theta) in the pressure and friction, g sin(theta) driving.
@@ -52,10 +63,14 @@ def zero_non_finite(arrays):
                 x[i] = 0.0
 
 
+PRESSURE_CENTRIPETAL_MAX = 1.0  # the centripetal gravity the pressure takes, at most this times g cos (-)
+
+
 @njit(cache=True, parallel=True)
 def surface_terms(zx, zy, zxx, zxy, zyy, vel, n, g, curvature, cos_out, gn_out, gp_out, gt_out, ginv_out):
     """Per particle: cos(theta), the bed-normal gravity g_n (m/s^2, >= 0),
-    the pressure gravity g_n cos (m/s^2, multiplies H), the driving gravity
+    the pressure gravity g_n cos (m/s^2, multiplies H; its centripetal part
+    bounded, module docstring), the driving gravity
     -cos^2 (g + q) grad Z (m/s^2, N x 2) and G^-1 (N x 3: xx, xy, yy)."""
     for i in prange(n):
         sx = zx[i]
@@ -72,7 +87,7 @@ def surface_terms(zx, zy, zxx, zxy, zyy, vel, n, g, curvature, cos_out, gn_out, 
             gn = 0.0
         cos_out[i] = c
         gn_out[i] = gn
-        gp_out[i] = gn * c
+        gp_out[i] = min(gn, (1.0 + PRESSURE_CENTRIPETAL_MAX) * g * c) * c
         gt_out[i, 0] = -c2 * (g + q) * sx
         gt_out[i, 1] = -c2 * (g + q) * sy
         ginv_out[i, 0] = 1.0 - c2 * sx * sx
