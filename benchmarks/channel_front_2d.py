@@ -40,17 +40,21 @@ SETTINGS = [
 ]
 
 
-def channel(kernel, eta, split_ratio):
-    numerics = dict(particle_spacing=0.05, kernel=kernel, smoothing_ratio=eta)
-    if split_ratio:
-        numerics["splitting"] = dict(enabled=True, area_ratio=split_ratio)
-    t0 = time.perf_counter()
-    run = run_dict(dict(
+def case(kernel, eta, split_ratio=None):
+    """The channel case; ``split_ratio`` None: splitting off, else its area_ratio."""
+    numerics = dict(particle_spacing=0.05, kernel=kernel, smoothing_ratio=eta,
+                    splitting=dict(enabled=False) if not split_ratio else dict(enabled=True, area_ratio=split_ratio))
+    return dict(
         dimension=2, phases=dict(fluid=dict(density=1000.0)),
         initial=[dict(region=dict(shape="rectangle", x_min=-10, x_max=0, y_min=0, y_max=W), h_s=0, h_w=1.0)],
         walls=[dict(type="polyline", points=[[-10, 0], [20, 0]]), dict(type="polyline", points=[[-10, W], [20, W]]),
                dict(type="polyline", points=[[-10, 0], [-10, W]])],
-        numerics=numerics, time=dict(end=1.0)))
+        numerics=numerics, time=dict(end=1.0))
+
+
+def channel(kernel, eta, split_ratio):
+    t0 = time.perf_counter()
+    run = run_dict(case(kernel, eta, split_ratio))
     wall = time.perf_counter() - t0
     f = run.last.phases["fluid"]
     x, h, V = f["position"][:, 0], f["height"], f["volume"]
@@ -66,7 +70,7 @@ def main():
     lines = [f"# 2D channel dam break: the stretched front ({time.strftime('%Y-%m-%d')})", "",
              f"Exact fronts: h = 0.1 m at {e01:.2f} m, h = 1 cm at {e001:.2f} m. "
              "Command: `python benchmarks/channel_front_2d.py`. Splitting: a particle stretched along its velocity "
-             "(numerics/splitting.py) whose plan area exceeds the given multiple of dx^2 becomes two. One run each "
+             "(numerics/splitting.py), leading and whose plan area exceeds the given multiple of dx^2, becomes two (default 4). One run each "
              "(wall times single numbers on a shared machine: compare within the table).", "",
              "| kernel | eta | split above (dx^2) | L1 | front 0.1 m (m) | front 1 cm (m) | particles | steps | wall (s) |",
              "|---|---|---|---|---|---|---|---|---|"]

@@ -44,7 +44,7 @@ from .numerics.local_step import explicit_sources, local_update
 from .numerics.neighbours import (ScanBuffer, build_grid, grid_frame, max_distance, neighbour_list, splice_rows,
                                   transpose)
 from .numerics.energy_line import EnergyLine
-from .numerics.splitting import N_DAUGHTERS, split, stretched
+from .numerics.splitting import split, stretched
 from .numerics.surface import surface_speed, surface_terms, zero_non_finite
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
 from .records import MonitorRow, RunStats, Snapshot, caused_by_ctrl_c
@@ -703,10 +703,11 @@ class Engine:
                     z = self.terrain.sample(pos[:, 0], pos[:, 1])["z"]
                     dz = z - e.geo.z[parent]
                     dz[~np.isfinite(dz)] = 0.0
-                    pairs = dz[V.size - N_DAUGHTERS * cand.size:].reshape(-1, N_DAUGHTERS)
-                    pairs -= pairs.mean(axis=1, keepdims=True)  # what the pair gains on a curved bed still shows
-                    dz[: V.size - N_DAUGHTERS * cand.size] = 0.0
-                    self.energy.shift(k, dz)
+                    rear, front = cand, np.arange(e.n, V.size)  # the pairs: split.split keeps the rows
+                    mean = 0.5 * (dz[rear] + dz[front])  # what the pair gains on a curved bed still shows
+                    shift = np.zeros_like(dz)
+                    shift[rear], shift[front] = dz[rear] - mean, dz[front] - mean
+                    self.energy.shift(k, shift)
             done[k] = int(cand.size)
         if done:
             self._reset_sleep()

@@ -171,7 +171,7 @@ def test_v8_energy_line_on_ramp(v8_runs):
     run = v8_runs[False]
     assert run.stats.status == "stopped_at_rest"
     assert run.stats.removed == {"solid": 0}
-    assert run.last.phases["solid"]["volume"].size == 100
+    assert run.last.phases["solid"]["volume"].size == 100 + run.stats.splits.get("solid", 0)
     assert np.all(run.last.phases["solid"]["speed"] <= 0.01)
     travel, H = _travel(run)
     assert H > 30.0  # the mass came down the slope (released at Z ~ 31.8 m)
@@ -217,7 +217,7 @@ def _assert_removed_accounted(run):
     n_removed = run.stats.removed["solid"]
     v_removed = run.stats.removed_volume["solid"]
     assert n_removed > 0 and v_removed > 0.0
-    assert first["volume"].size == last["volume"].size + n_removed
+    assert first["volume"].size + run.stats.splits.get("solid", 0) == last["volume"].size + n_removed
     V0, V1 = first["volume"].sum(), last["volume"].sum()
     assert abs(V0 - (V1 + v_removed)) <= 1e-9 * V0
     msg = run.stats.message
@@ -362,7 +362,7 @@ def test_rasters_round_trip_through_run_case(tmp_path):
         V = last["solid"]["volume"][()]
         speed = last["solid"]["speed"][()]
     slow = speed < loaded.case.output.deposit_speed
-    assert slow.sum() == V.size == 100
+    assert slow.sum() == V.size >= 100  # 100 released, more where the front split
     v_slow = float(V[slow].sum())
     assert v_slow > 100.0
     assert abs(dep_volume - v_slow) <= 1e-6 * v_slow
@@ -461,7 +461,8 @@ def test_erosion_with_zero_growth_rate_changes_nothing(erosion_runs):
         assert a["volume"].size == b["volume"].size
         for key in ("position", "velocity", "height", "volume"):
             assert np.abs(a[key] - b[key]).max() <= 1e-12, (k, key)
-    moved = np.abs(off.last.phases["solid"]["position"] - off.snapshots[0].phases["solid"]["position"]).max()
+    n0 = off.snapshots[0].phases["solid"]["volume"].size  # split particles keep their rows
+    moved = np.abs(off.last.phases["solid"]["position"][:n0] - off.snapshots[0].phases["solid"]["position"]).max()
     assert moved > 10.0  # not vacuous: the flow ran tens of metres
 
 

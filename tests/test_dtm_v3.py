@@ -45,7 +45,10 @@ def _case(bed, x_min):
                                basal_normal_stress="total")),
         initial=[dict(region=dict(shape="rectangle", x_min=x_min, x_max=0.0, y_min=-WIDTH / 2, y_max=WIDTH / 2),
                       h_s=H0, h_w=0.0)],
-        numerics=dict(particle_spacing=DX, threads=1), time=dict(end=END, snapshot_times=[END]))
+        # splitting off: these runs compare the two terrain formulations, and a
+        # split is a threshold decision on plan (DTM) or slope (plane) areas
+        numerics=dict(particle_spacing=DX, threads=1, splitting=dict(enabled=False)),
+        time=dict(end=END, snapshot_times=[END]))
 
 
 def _centre_line_error(snap, s):

@@ -68,8 +68,9 @@ def test_sleeping_deposit_gives_the_same_answer_with_fewer_particle_steps():
         assert np.abs(fa["flow_depth"] - fb["flow_depth"]).max() <= 1e-3
     # the block really reached the pile: some of the pile, at rest at 5 s (before it arrives), was pushed after that
     pile = full.snapshots[0].phases["solid"]["position"][:, 0] > 0.0
-    at5 = next(s for s in full.snapshots if abs(s.time - 5.0) < 1e-9).phases["solid"]["position"]
-    pushed = np.abs(full.last.phases["solid"]["position"] - at5).max(axis=1)[pile]
+    n0 = pile.size  # the released particles keep their rows when a front splits
+    at5 = next(s for s in full.snapshots if abs(s.time - 5.0) < 1e-9).phases["solid"]["position"][:n0]
+    pushed = np.abs(full.last.phases["solid"]["position"][:n0] - at5).max(axis=1)[pile]
     assert pushed.max() > 0.05 and (pushed > 1e-3).sum() >= 10  # measured: up to 0.099 m
 
 

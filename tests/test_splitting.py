@@ -27,12 +27,15 @@ def test_split_keeps_mass_momentum_and_centre():
     assert W.sum() == pytest.approx(V.sum(), rel=1e-14)
     assert np.allclose((W[:, None] * U).sum(axis=0), (V[:, None] * vel).sum(axis=0), rtol=1e-13, atol=1e-13)
     assert np.allclose((W[:, None] * P).sum(axis=0), (V[:, None] * pos).sum(axis=0), rtol=1e-13)
+    # every particle keeps its row; a split one's front daughter is appended
+    kept = np.setdiff1d(np.arange(n), idx)
+    assert np.array_equal(parent, np.concatenate([np.arange(n), idx]))
+    assert np.array_equal(P[kept], pos[kept]) and np.array_equal(W[kept], V[kept])
     # daughters: half the volume each, l shrunk by sqrt(2), s_par / 2 apart along the velocity
-    d = np.nonzero(np.isin(parent, idx))[0]
+    d = np.concatenate([idx, np.arange(n, P.shape[0])])
     assert np.allclose(W[d], V[parent[d]] / N_DAUGHTERS)
     assert np.allclose(L[d], 1.2 * np.sqrt(V[parent[d]] / N_DAUGHTERS / h[parent[d]]))
-    pair = P[d].reshape(-1, 2, 2)
-    gap = pair[:, 1] - pair[:, 0]
+    gap = P[n:] - P[idx]
     assert np.allclose(np.hypot(gap[:, 0], gap[:, 1]), s_par / 2)
     e = vel[idx] / np.maximum(np.hypot(vel[idx, 0], vel[idx, 1]), 1e-300)[:, None]
     e[0] = (1.0, 0.0)
@@ -49,20 +52,27 @@ def _lattice(sx, sy, nx=7, ny=7):
     return pos, offs, np.concatenate(nbr).astype(np.int64)
 
 
-def test_a_sheet_stretched_along_its_velocity_is_split_and_an_isotropic_one_is_not():
+def test_the_leading_particles_of_a_stretched_sheet_are_split_and_no_others():
     """Rows 0.05 m apart, particles 0.5 m apart along x, moving along x: the
-    spacing across is the row distance and the particle counts as stretched
-    (extent along the flow A / s_perp = 0.5 m, 10x, taken as 4:1); the same lattice moving
-    along y is compressed along its velocity, not stretched; a square lattice
-    (radial spreading) is not stretched either."""
+    spacing across is the row distance and the particles count as stretched
+    (extent along the flow A / s_perp = 0.5 m, 10x, taken as 4:1), but only
+    the leading one of a row (no neighbour ahead within 45 deg of its
+    velocity) is split: a particle with one ahead is not starved of
+    neighbours along the flow. The same lattice moving along y is compressed
+    along its velocity, not stretched; a square lattice (radial spreading)
+    is not stretched either."""
     pos, offs, nbr = _lattice(0.5, 0.05)
     n = pos.shape[0]
     V, h = np.full(n, 0.5 * 0.05 * 0.2), np.full(n, 0.2)  # plan area = the lattice cell
-    centre = np.array([n // 2])
+    centre, lead = np.array([n // 2]), np.array([n // 2 + 3])  # row 3: columns 3 and 6 (the last)
     along_x = np.tile([2.0, 0.0], (n, 1))
     assert spacing_across(centre, pos, along_x, offs, nbr)[0] == pytest.approx(0.05)
-    ok, s_par = stretched(centre, pos, along_x, V, h, offs, nbr)
+    ok, s_par = stretched(lead, pos, along_x, V, h, offs, nbr)
     assert ok[0] and s_par[0] == pytest.approx(2.0 * np.sqrt(0.5 * 0.05))  # 10:1, clipped to 4:1
+    ok, _ = stretched(centre, pos, along_x, V, h, offs, nbr)
+    assert not ok[0]
+    ok, _ = stretched(lead, pos, -along_x, V, h, offs, nbr)  # moving back: it trails, the others lead
+    assert not ok[0]
     ok, _ = stretched(centre, pos, np.tile([0.0, 2.0], (n, 1)), V, h, offs, nbr)
     assert not ok[0]
     pos, offs, nbr = _lattice(0.2, 0.2)
@@ -79,10 +89,11 @@ def _base(dimension, numerics):
                 initial=[dict(region=region, h_s=0, h_w=1)], numerics=numerics, time=dict(end=1.0))
 
 
-def test_splitting_opt_in_and_2d_only():
-    assert Case.model_validate(_base(2, dict(particle_spacing=0.1))).numerics.splitting.enabled is False
+def test_splitting_on_by_default_in_2d_only():
+    assert Case.model_validate(_base(2, dict(particle_spacing=0.1))).numerics.splitting.enabled is True
+    assert Case.model_validate(_base(1, dict(particle_spacing=0.1))).numerics.splitting.enabled is False
     assert Case.model_validate(
-        _base(2, dict(particle_spacing=0.1, splitting=dict(enabled=True)))).numerics.splitting.enabled is True
+        _base(2, dict(particle_spacing=0.1, splitting=dict(enabled=False)))).numerics.splitting.enabled is False
     with pytest.raises(ValueError, match="splitting.enabled is for 2D"):
         Case.model_validate(_base(1, dict(particle_spacing=0.1, splitting=dict(enabled=True))))
 
@@ -108,17 +119,17 @@ def _channel(enabled):
 def test_splitting_carries_the_stalled_channel_front():
     """The 2D defaults (Wendland C2, smoothing ratio 2): without splitting the
     channel's thin part stalls, its leading particles 0.14 m deep at 4.07 m
-    against the exact 1 cm front 5.32 m; with splitting (its defaults) the 1 cm
-    front is at 5.30 m (asserted within 3 %) and the relative L1 error of
-    depth halves (9.9e-3 to 5.1e-3, asserted <= 6e-3), with 9 % more
+    against the exact 1 cm front 5.32 m; with the default splitting the 1 cm
+    front is at 5.29 m (asserted within 3 %) and the relative L1 error of
+    depth falls from 9.9e-3 to 7.3e-3 (asserted <= 8e-3), with 2.5 % more
     particles. Mass and particle bookkeeping exact, every particle in the
     channel."""
     _, f_off, front_off = _channel(False)
-    run, f_on, front_on = _channel(True)
+    run, f_on, front_on = _channel(None)
     assert front_off < 4.3
     assert abs(front_on / 5.32 - 1.0) <= 0.03
     x = f_on["position"][:, 0]
-    assert relative_l1(f_on["height"], ritter(x, run.last.time)[0], f_on["volume"]) <= 6.0e-3
+    assert relative_l1(f_on["height"], ritter(x, run.last.time)[0], f_on["volume"]) <= 8.0e-3
     assert 0 < run.stats.splits["fluid"] <= 2000 * 2
     assert f_on["volume"].size == 2000 + (N_DAUGHTERS - 1) * run.stats.splits["fluid"]
     assert f_on["volume"].sum() == pytest.approx(f_off["volume"].sum(), rel=1e-12)

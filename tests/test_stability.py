@@ -244,8 +244,7 @@ def check_invariants(case, run, min_steps):
             for name, a in f.items():
                 assert np.isfinite(a).all(), (snap.time, k, name)
             assert f["height"].min() > 0.0 and f["flow_depth"].min() > 0.0, (snap.time, k)
-            assert f["volume"].size == first[k]["volume"].size, (snap.time, k)
-            assert np.array_equal(f["volume"], first[k]["volume"]), (snap.time, k)
+            assert f["volume"].size >= first[k]["volume"].size, (snap.time, k)  # more where a front split
             v0sum = first[k]["volume"].sum()
             assert abs(f["volume"].sum() - v0sum) <= 1e-12 * v0sum
             drop = max(drop, z_top - float((-_along(f)[:, 0] * math.sin(th)).min()))
@@ -504,11 +503,26 @@ def test_2d_column_collapse(integrator, cfl, tol):
     (26 steps with ssprk2 at 0.4, 10 with rk4 at 1.4). Energy drift measured
     +2.6e-3 (ssprk2; second order in dt: +4.9e-3 of E(0) at CFL 0.4, 1.1e-3
     at 0.2, 2.3e-4 at 0.1) and none with rk4 (E falls by 3.5e-5), asserted
-    5e-3 and 1e-4; speed / bound 0.57."""
-    case = _column_2d(0.0, 0.5, numerics=dict(integrator=integrator, cfl=cfl))
+    5e-3 and 1e-4; speed / bound 0.57. Splitting off: this is the time
+    integration's drift (the next test has the splitting's share)."""
+    case = _column_2d(0.0, 0.5, numerics=dict(integrator=integrator, cfl=cfl, splitting=dict(enabled=False)))
     run = run_dict(case)
     check_invariants(case, run, 8)
     assert energy_drift(case, run) <= tol
+
+
+def test_2d_column_collapse_with_its_fronts_split():
+    """The rk4 column of the test above with the default splitting (188 of
+    the leading particles split by 0.5 s): a split keeps mass, momentum and
+    kinetic energy exactly, but the summation heights around the new pair
+    change, and with them the pressure's energy: the drift rises from
+    -3.5e-5 to +1.8e-4 of E(0) (asserted <= 3e-4), small beside what the
+    front gains (a second-order scheme drifts 2.6e-3 here)."""
+    case = _column_2d(0.0, 0.5, numerics=dict(integrator="rk4", cfl=1.4))
+    run = run_dict(case)
+    check_invariants(case, run, 8)
+    assert run.stats.splits.get("fluid", 0) > 100
+    assert energy_drift(case, run) <= 3e-4
 
 
 def test_2d_mixture_on_slope():

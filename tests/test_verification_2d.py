@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from debrisflow.diagnostics import fronts
 from debrisflow.verification.exact import paraboloid, relative_l1, ritter
 from debrisflow.verification.runner import run_dict
 
@@ -246,31 +247,34 @@ def channel_run():
     ))
 
 
-def test_v1_channel_dam_break_regression(channel_run):
+def test_v1_channel_dam_break(channel_run):
     """Ritter in a 0.5 m channel: reservoir [-10, 0] x [0, 0.5] m, h0 = 1 m,
     walls along y = 0, y = 0.5 and x = -10 (one polyline, corner ghosts),
     dx = 0.05 m (2,000 particles), t = 1 s, against the 1D Ritter depth.
 
-    A REGRESSION GUARD, NOT AN ACCURACY CLAIM. In 2D the thin part stalls:
-    the kernels are isotropic, but the flow stretches the particles along x
-    only, so their x-spacing outgrows the support and they lose their
-    x-neighbours; each then sums only its own column and the particles coast,
-    leaving no thin tip. With the 2D defaults (Wendland C2, smoothing ratio
-    2.0) measured: relative L1 9.99e-3 (asserted <= 1.3e-2), 1.9e-3 in the
-    rarefaction x < 0 (asserted <= 3e-3); the leading particles, still
-    0.14 m deep, reach 4.06 m against the exact h = 0.1 m point 3.29 m
-    (asserted within 1.0 m) and the exact 1 cm front 5.32 m.
-    benchmarks/channel_front_2d.md compares kernels, ratios and splitting
-    (cubic spline 1.2: L1 2.7e-2, leading particles 0.32 m deep at 3.35 m)."""
+    In 2D the kernels are isotropic, but the flow stretches the particles
+    along x only, so at the tip their x-spacing outgrows the support, they
+    lose their x-neighbours and coast: without splitting the leading
+    particles, still 0.14 m deep, stall at 4.06 m (L1 9.9e-3). With the 2D
+    defaults (Wendland C2, smoothing ratio 2.0, splitting of the stretched
+    leading particles: 50 split) measured: relative L1 7.3e-3 (asserted
+    <= 9e-3), 1.8e-3 in the rarefaction x < 0 (asserted <= 3e-3), the 1 cm
+    front at 5.29 m against 5.32 m exact (asserted within 3 %), the last
+    particle deeper than 0.1 m at 3.44 m against the exact 3.29 m (asserted
+    within 0.3 m). benchmarks/results/channel_front_2d.md compares kernels,
+    ratios and splitting."""
     snap = channel_run.last
     assert channel_run.stats.status == "complete"
     f = snap.phases["fluid"]
     x, h, V = f["position"][:, 0], f["height"], f["volume"]
     he, _ = ritter(x, snap.time)
-    assert relative_l1(h, he, V) <= 1.3e-2
+    assert relative_l1(h, he, V) <= 9.0e-3
     assert relative_l1(h, he, V, x < 0.0) <= 3.0e-3
     x01_exact = (2 * math.sqrt(G) - 3 * math.sqrt(G * 0.1)) * snap.time
-    assert abs(x[h >= 0.1].max() - x01_exact) <= 1.0
+    assert abs(x[h >= 0.1].max() - x01_exact) <= 0.3
+    x001_exact = (2 * math.sqrt(G) - 3 * math.sqrt(G * 0.01)) * snap.time
+    front = fronts(f["position"][:, :1], h, V, np.array([1.0]), 0.01)[1]
+    assert abs(front / x001_exact - 1.0) <= 0.03, front
     y = f["position"][:, 1]
     assert y.min() >= 0.0 and y.max() <= 0.5 and x.min() >= -10.0
 

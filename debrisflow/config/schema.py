@@ -513,13 +513,12 @@ DEFAULT_INTEGRATOR = "rk4"
 class Splitting(Strict):
     """Particle splitting where a 2D flow stretches its particles (a thin front)."""
 
-    enabled: bool = Field(
-        False,
-        description="Split in two the particles a 2D flow stretches along its velocity (2D only; in 1D l grows "
-        "freely). Without it the thin front stalls where the particles outgrow their isotropic kernels (the "
-        "channel dam break's 1 cm front 4.07 m against 5.32 m exact; 5.30 m with it, and half the L1 error). "
-        "Opt-in: on real terrain it costs about 2.6x the wall time for the same travel angle (docs/accuracy.md, "
-        "known limitations). Default false.",
+    enabled: Optional[bool] = Field(
+        None,
+        description="Split in two the leading particles a 2D flow stretches along its velocity "
+        "(numerics/splitting.py). Without it the thin front stalls where the particles outgrow their isotropic "
+        "kernels (the channel dam break's 1 cm front 4.07 m against 5.32 m exact; 5.29 m with it). Default: on "
+        "in 2D, off in 1D (where the smoothing length grows freely; true is refused there).",
     )
     area_ratio: float = Field(
         4.0,
@@ -812,6 +811,8 @@ class Case(Strict):
             raise ValueError(f"output.runout_direction needs {d} component(s)")
         if self.numerics.splitting.enabled and d == 1:
             raise ValueError("numerics.splitting.enabled is for 2D cases (in 1D the smoothing length grows freely)")
+        if self.numerics.splitting.enabled is None:
+            self.numerics.splitting.enabled = d == 2
         # resolve the dimension-dependent defaults so that the canonical case records what runs
         if self.numerics.kernel is None:
             self.numerics.kernel = self.numerics.kernel_for(d)

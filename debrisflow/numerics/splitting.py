@@ -7,26 +7,35 @@ the kernel: the particles lose their neighbours in that direction, sum only
 their own column, coast, and the front stalls with no thin tip.
 
 Rule. A particle of plan area A = V/h is split when A exceeds ``area_ratio
-dx^2`` (dx the initial spacing) and it is stretched: its extent along its
-velocity, s_par = A / s_perp, is at least ``STRETCH`` times its spacing across
-the velocity, s_perp. s_perp is the distance to the nearest neighbour in the
-cone within 45 deg of the normal to the velocity (the next row of particles;
-``spacing_across``), and s_par is clipped to [sqrt(A), MAX_ASPECT sqrt(A)]
-(isotropic at least, at most 4:1, which keeps the daughters within a
-quarter of their parent's support and carries the channel's front as far as
-16:1 does). A radially spreading sheet (V6) grows its
-area isotropically and is not split.
+dx^2`` (dx the initial spacing), it leads (no neighbour of its support lies
+ahead of it within 45 deg of its velocity) and it is stretched: its extent
+along its velocity, s_par = A / s_perp, is at least ``STRETCH`` times its
+spacing across the velocity, s_perp, the distance to the nearest neighbour
+in the cone within 45 deg of the normal to the velocity (the next row of
+particles; ``spacing_across``). s_par is clipped to [sqrt(A), MAX_ASPECT
+sqrt(A)] (isotropic at least, at most 4:1, which keeps the daughters within
+a quarter of their parent's support and carries the channel's front as far
+as 16:1 does). Only the leading particles: one with a neighbour ahead is not
+starved along the flow, and splitting the whole stretched body of a
+spreading fan multiplied the particles 2-3x on the real DTMs for the same
+travel angle, where the leading edge alone adds 1-17 %. A radially
+spreading sheet (V6) grows its area isotropically and is not split.
 
 Split. The particle becomes two of half its volume at +-s_par / 4 along the
 velocity (the centroids of the two halves of a segment of length s_par), with
-its velocity, so each phase's mass, momentum and centre of mass are exactly
-kept; their smoothing lengths start at eta sqrt(V/2 / h) and Newton refines
-them. On a DTM the pair's potential energy is its parent's (to second order in
-the bed's curvature), one daughter's rise being the other's fall: the energy
-check (numerics/energy_line.py, ``shift``) moves their source heads with them. Two daughters, not Vacondio's seven on a hexagon: the particle is short
+its velocity, so each phase's mass, momentum, kinetic energy and centre of
+mass are exactly kept (the pressure's energy changes with the summation
+heights around the pair: +1.8e-4 of E(0) over 188 splits in a collapsing
+column, tests/test_stability.py); their smoothing lengths start at
+eta sqrt(V/2 / h) and Newton refines them. The rear daughter keeps its
+parent's row, the front one is appended, so every particle keeps its index.
+On a DTM the pair's potential energy is its parent's (to second order in the
+bed's curvature), one daughter's rise being the other's fall: the energy
+check (numerics/energy_line.py, ``shift``) moves their source heads with
+them. Two daughters, not Vacondio's seven on a hexagon: the particle is short
 of neighbours along one direction only, and refining across it adds particles
 (and noise) where the kernel already resolves the flow
-(benchmarks/results/channel_front_2d.md compares them).
+(benchmarks/results/channel_front_2d.md).
 """
 
 from __future__ import annotations
@@ -47,7 +56,14 @@ def spacing_across(cand, pos, vel, offs, nbr):
     own-phase neighbour (CSR lists offs, nbr) within 45 deg of the normal to
     its velocity, measured along that normal; NaN where it has none or no
     velocity."""
+    return _across_and_ahead(cand, pos, vel, offs, nbr)[0]
+
+
+@nb.njit(cache=True)
+def _across_and_ahead(cand, pos, vel, offs, nbr):
+    """spacing_across, and whether a neighbour lies ahead within 45 deg of the velocity."""
     out = np.full(cand.size, np.nan)
+    ahead = np.zeros(cand.size, dtype=np.bool_)
     for q in range(cand.size):
         i = cand[q]
         sp = math.hypot(vel[i, 0], vel[i, 1])
@@ -64,18 +80,21 @@ def spacing_across(cand, pos, vel, offs, nbr):
             b = abs(ry * ex - rx * ey)
             if b > a and 0.0 < b < best:
                 best = b
+            if a >= b and rx * ex + ry * ey > 0.0:
+                ahead[q] = True
         if best < np.inf:
             out[q] = best
-    return out
+    return out, ahead
 
 
 def stretched(cand, pos, vel, V, h, offs, nbr):
-    """(mask over ``cand``, s_par): which of the candidates are stretched along
-    their velocity (s_par >= STRETCH s_perp) and their extent along it (m)."""
+    """(mask over ``cand``, s_par): which of the candidates lead and are
+    stretched along their velocity (s_par >= STRETCH s_perp), and their
+    extent along it (m)."""
     A = V[cand] / h[cand]
     root = np.sqrt(A)
-    perp = spacing_across(cand, pos, vel, offs, nbr)
-    known = np.isfinite(perp)
+    perp, ahead = _across_and_ahead(cand, pos, vel, offs, nbr)
+    known = np.isfinite(perp) & ~ahead
     s_par = np.where(known, A / np.where(known, perp, 1.0), root)
     s_par = np.clip(s_par, root, MAX_ASPECT * root)
     return known & (s_par >= STRETCH * np.where(known, perp, np.inf)), s_par
@@ -84,27 +103,27 @@ def stretched(cand, pos, vel, V, h, offs, nbr):
 def split(pos, vel, V, h, l, l0, idx, s_par, eta):
     """Split the particles ``idx`` (extent ``s_par`` along their velocity).
 
-    Returns (pos, vel, V, l, l0, parent): the new arrays (kept particles first,
-    in order, then the daughters, two per split particle) and, for every row,
-    the index of the particle it came from (to carry other per-particle arrays
-    along).
+    Returns (pos, vel, V, l, l0, parent): the new arrays and, for every row,
+    the index of the particle it came from (to carry other per-particle
+    arrays along). Every particle keeps its row: a split one's rear daughter
+    takes it, its front daughter is appended (in the order of ``idx``).
     """
     idx = np.asarray(idx, dtype=np.int64)
+    n = V.size
     if idx.size == 0:
-        return pos, vel, V, l, l0, np.arange(V.size)
-    keep = np.setdiff1d(np.arange(V.size), idx)
+        return pos, vel, V, l, l0, np.arange(n)
     sp = np.hypot(vel[idx, 0], vel[idx, 1])
     e = vel[idx, :2] / np.where(sp > 0.0, sp, 1.0)[:, None]
     e[sp == 0.0] = (1.0, 0.0)
     d = 0.25 * np.asarray(s_par, dtype=float)[:, None] * e
-    dpos = np.stack([pos[idx] - d, pos[idx] + d], axis=1).reshape(-1, 2)
-    parent = np.concatenate([keep, np.repeat(idx, N_DAUGHTERS)])
-    Vd = np.repeat(V[idx] / N_DAUGHTERS, N_DAUGHTERS)
-    ld = np.repeat(eta * np.sqrt(V[idx] / N_DAUGHTERS / h[idx]), N_DAUGHTERS)
-    l0d = np.repeat(l0[idx] / math.sqrt(N_DAUGHTERS), N_DAUGHTERS)
-    return (np.ascontiguousarray(np.vstack([pos[keep], dpos])),
-            np.ascontiguousarray(vel[parent]),
-            np.concatenate([V[keep], Vd]),
-            np.concatenate([l[keep], ld]),
-            np.concatenate([l0[keep], l0d]),
-            parent)
+    parent = np.concatenate([np.arange(n), idx])
+    P = np.ascontiguousarray(pos[parent])
+    P[idx] -= d
+    P[n:] += d
+    Vn = V[parent]
+    Vn[idx] = Vn[n:] = V[idx] / N_DAUGHTERS
+    ln = l[parent]
+    ln[idx] = ln[n:] = eta * np.sqrt(V[idx] / N_DAUGHTERS / h[idx])
+    l0n = l0[parent]
+    l0n[idx] = l0n[n:] = l0[idx] / math.sqrt(N_DAUGHTERS)
+    return P, np.ascontiguousarray(vel[parent]), Vn, ln, l0n, parent
