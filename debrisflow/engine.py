@@ -682,7 +682,7 @@ class Engine:
             if cand.size == 0 or room < 1:
                 continue
             offs, nbr = e.own
-            ok, s_par = stretched(cand, e.pos, self.vel[k], self.V[k], e.h, offs, nbr)
+            ok, s_par = stretched(cand, e.pos, self.vel[k], self.V[k], e.h, offs, nbr, s.dim)
             cand, s_par = cand[ok], s_par[ok]
             if cand.size > room:
                 first = np.argsort(-area[cand])[:room]
@@ -690,7 +690,7 @@ class Engine:
             if cand.size == 0:
                 continue
             pos, vel, V, l, l0, parent = split(self.pos[k], self.vel[k], self.V[k], e.h, self.l[k], self.l0[k],
-                                               cand, s_par, s.eta)
+                                               cand, s_par, s.eta, s.dim)
             if self.has_walls:
                 enforce(pos, vel, self.pos[k][parent], s.walls_1d, s.walls_2d)
             self.pos[k], self.vel[k], self.V[k], self.l[k], self.l0[k] = pos, vel, V, l, l0

@@ -90,7 +90,7 @@ class Setup:
     runout_direction: np.ndarray  # (2,), map frame
     threads: int
     split_enabled: bool
-    split_area: float  # m^2: split particles with V/h above this
+    split_area: float  # m^2 in 2D, m in 1D: split leading particles with V/h above this
     split_min_h: float
     split_max_factor: float
     sleep_after: int  # steps at rest before a particle may sleep; 0: never (numerics.sleeping)
@@ -348,8 +348,9 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         stop_min_height=stop.min_height if stop else 0.0, max_steps=t.max_steps,
         front_threshold=out.front_threshold, deposit_speed=out.deposit_speed, runout_direction=rd,
         threads=num.threads,
-        split_enabled=bool(num.splitting.enabled) and d == 2,
-        split_area=num.splitting.area_ratio * dx * dx, split_min_h=num.splitting.min_height,
+        split_enabled=bool(num.splitting.enabled),
+        split_area=num.splitting.area_ratio * dx * dx if d == 2 else num.splitting.length_ratio * dx,
+        split_min_h=num.splitting.min_height,
         split_max_factor=num.splitting.max_particles_factor,
         sleep_after=num.sleeping.after_steps if num.sleeping.enabled else 0, phases=phases,
         terrain=window, curvature=getattr(case.bed, "curvature", True),

@@ -1,5 +1,7 @@
 """Particle splitting at stretched 2D fronts (numerics/splitting.py)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -89,13 +91,36 @@ def _base(dimension, numerics):
                 initial=[dict(region=region, h_s=0, h_w=1)], numerics=numerics, time=dict(end=1.0))
 
 
-def test_splitting_on_by_default_in_2d_only():
-    assert Case.model_validate(_base(2, dict(particle_spacing=0.1))).numerics.splitting.enabled is True
-    assert Case.model_validate(_base(1, dict(particle_spacing=0.1))).numerics.splitting.enabled is False
-    assert Case.model_validate(
-        _base(2, dict(particle_spacing=0.1, splitting=dict(enabled=False)))).numerics.splitting.enabled is False
-    with pytest.raises(ValueError, match="splitting.enabled is for 2D"):
-        Case.model_validate(_base(1, dict(particle_spacing=0.1, splitting=dict(enabled=True))))
+def test_splitting_on_by_default():
+    for d in (1, 2):
+        assert Case.model_validate(_base(d, dict(particle_spacing=0.1))).numerics.splitting.enabled is True
+        assert Case.model_validate(
+            _base(d, dict(particle_spacing=0.1, splitting=dict(enabled=False)))).numerics.splitting.enabled is False
+
+
+def test_1d_dry_column_front_split():
+    """The paper's dry column (1D, 10 m deep, Coulomb 45 deg, dx = 0.05 m)
+    to rest: without splitting its leading particle, 0.2 m deep, holds a
+    200th of the column and the runout is 15.41 m against the reference
+    18.0 m; splitting the leading particles longer than 32 dx (the 1D
+    default) carries it to 15.86 m with 2 more particles (12 dx: 17.49 m,
+    but V1 loses accuracy; docs/accuracy.md). Mass exact, each split a
+    halving of its parent."""
+    import yaml
+
+    base = yaml.safe_load((Path(__file__).resolve().parents[1] / "cases" / "paper" / "dambreak_4_2_dry.yaml")
+                          .read_text())
+    base.pop("output")
+    runs = {}
+    for on in (False, True):
+        runs[on] = run_dict(dict(base, numerics=dict(base["numerics"], splitting=dict(enabled=on))))
+    front = {on: fronts(r.last.phases["solid"]["position"], r.last.phases["solid"]["height"],
+                        r.last.phases["solid"]["volume"], np.array([1.0]), 0.01)[1] for on, r in runs.items()}
+    f = runs[True].last.phases["solid"]
+    assert runs[True].stats.status == "stopped_at_rest" and runs[True].stats.splits["solid"] > 0
+    assert f["volume"].size == 200 + runs[True].stats.splits["solid"]
+    assert f["volume"].sum() == pytest.approx(runs[False].last.phases["solid"]["volume"].sum(), rel=1e-12)
+    assert front[False] < 15.6 and front[True] > front[False] + 0.3, front
 
 
 def _channel_case(splitting):
@@ -110,7 +135,7 @@ def _channel_case(splitting):
 
 
 def _channel(enabled):
-    run = run_dict(_channel_case(dict(enabled=enabled)))
+    run = run_dict(_channel_case({} if enabled is None else dict(enabled=enabled)))
     f = run.last.phases["fluid"]
     front = fronts(f["position"][:, :1], f["height"], f["volume"], np.array([1.0]), 0.01)[1]
     return run, f, front

@@ -513,19 +513,27 @@ DEFAULT_INTEGRATOR = "rk4"
 class Splitting(Strict):
     """Particle splitting where a 2D flow stretches its particles (a thin front)."""
 
-    enabled: Optional[bool] = Field(
-        None,
-        description="Split in two the leading particles a 2D flow stretches along its velocity "
-        "(numerics/splitting.py). Without it the thin front stalls where the particles outgrow their isotropic "
-        "kernels (the channel dam break's 1 cm front 4.07 m against 5.32 m exact; 5.29 m with it). Default: on "
-        "in 2D, off in 1D (where the smoothing length grows freely; true is refused there).",
+    enabled: bool = Field(
+        True,
+        description="Split in two the leading particles the flow stretches along its velocity "
+        "(numerics/splitting.py): with particles of fixed mass a thin front is too coarse to reach as far as "
+        "it should (the 1D dry column's runout 15.4 m against 18.0 m, 18.3 m with it; the 2D channel dam "
+        "break's 1 cm front 4.07 m against 5.32 m exact, 5.29 m with it). Default true.",
     )
     area_ratio: float = Field(
         4.0,
         gt=1.0,
         le=100.0,
-        description="Split a stretched particle whose plan area V/h exceeds this multiple of dx^2 (-). Default 4 "
-        "(benchmarks/results/channel_front_2d.md).",
+        description="2D: split a leading particle whose plan area V/h exceeds this multiple of dx^2 (-). "
+        "Default 4 (benchmarks/results/channel_front_2d.md).",
+    )
+    length_ratio: float = Field(
+        32.0,
+        gt=1.0,
+        le=1000.0,
+        description="1D: split a leading particle whose length V/h exceeds this multiple of dx (-). Default 32: "
+        "the paper's dam-break runouts move towards their references while V1 and V3 stay as accurate "
+        "(docs/accuracy.md).",
     )
     min_height: float = Field(
         1.0e-3, gt=0.0, description="Never split particles thinner than this (m). Default 1e-3."
@@ -809,10 +817,6 @@ class Case(Strict):
                 raise ValueError(f"bed.direction_deg must be 0 or 180 in 1D, got {self.bed.direction_deg}")
         if self.output.runout_direction is not None and len(self.output.runout_direction) != d:
             raise ValueError(f"output.runout_direction needs {d} component(s)")
-        if self.numerics.splitting.enabled and d == 1:
-            raise ValueError("numerics.splitting.enabled is for 2D cases (in 1D the smoothing length grows freely)")
-        if self.numerics.splitting.enabled is None:
-            self.numerics.splitting.enabled = d == 2
         # resolve the dimension-dependent defaults so that the canonical case records what runs
         if self.numerics.kernel is None:
             self.numerics.kernel = self.numerics.kernel_for(d)

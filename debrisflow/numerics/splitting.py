@@ -1,4 +1,9 @@
-"""Particle splitting at stretched 2D fronts (after Vacondio et al. 2013).
+"""Particle splitting at stretched fronts (after Vacondio et al. 2013).
+
+In 1D a particle's length V/h grows freely with its kernel, but its mass
+does not shrink: a thin front is a few heavy particles (the dry column's
+leading one holds a 200th of the 10 m column), so a leading particle longer
+than ``length_ratio dx`` (32) is split in two along the flow, as in 2D.
 
 An SPH particle's kernel is isotropic, l = eta sqrt(V/h). Where a 2D flow
 stretches its particles along one direction only (a dam break in a channel, a
@@ -87,20 +92,23 @@ def _across_and_ahead(cand, pos, vel, offs, nbr):
     return out, ahead
 
 
-def stretched(cand, pos, vel, V, h, offs, nbr):
+def stretched(cand, pos, vel, V, h, offs, nbr, dim=2):
     """(mask over ``cand``, s_par): which of the candidates lead and are
     stretched along their velocity (s_par >= STRETCH s_perp), and their
-    extent along it (m)."""
+    extent along it (m). In 1D every moving leading candidate, its extent
+    its length V/h."""
     A = V[cand] / h[cand]
-    root = np.sqrt(A)
     perp, ahead = _across_and_ahead(cand, pos, vel, offs, nbr)
+    if dim == 1:
+        return ~ahead & (vel[cand, 0] != 0.0), A
+    root = np.sqrt(A)
     known = np.isfinite(perp) & ~ahead
     s_par = np.where(known, A / np.where(known, perp, 1.0), root)
     s_par = np.clip(s_par, root, MAX_ASPECT * root)
     return known & (s_par >= STRETCH * np.where(known, perp, np.inf)), s_par
 
 
-def split(pos, vel, V, h, l, l0, idx, s_par, eta):
+def split(pos, vel, V, h, l, l0, idx, s_par, eta, dim=2):
     """Split the particles ``idx`` (extent ``s_par`` along their velocity).
 
     Returns (pos, vel, V, l, l0, parent): the new arrays and, for every row,
@@ -123,7 +131,7 @@ def split(pos, vel, V, h, l, l0, idx, s_par, eta):
     Vn = V[parent]
     Vn[idx] = Vn[n:] = V[idx] / N_DAUGHTERS
     ln = l[parent]
-    ln[idx] = ln[n:] = eta * np.sqrt(V[idx] / N_DAUGHTERS / h[idx])
+    ln[idx] = ln[n:] = eta * (V[idx] / N_DAUGHTERS / h[idx]) ** (1.0 / dim)
     l0n = l0[parent]
-    l0n[idx] = l0n[n:] = l0[idx] / math.sqrt(N_DAUGHTERS)
+    l0n[idx] = l0n[n:] = l0[idx] / N_DAUGHTERS ** (1.0 / dim)
     return P, np.ascontiguousarray(vel[parent]), Vn, ln, l0n, parent
