@@ -44,7 +44,7 @@ from .numerics.local_step import explicit_sources, local_update
 from .numerics.neighbours import (ScanBuffer, build_grid, grid_frame, max_distance, neighbour_list, splice_rows,
                                   transpose)
 from .numerics.energy_line import EnergyLine
-from .numerics.splitting import split, stretched
+from .numerics.splitting import offsets, split, stretched
 from .numerics.surface import surface_speed, surface_terms, zero_non_finite
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
 from .records import MonitorRow, RunStats, Snapshot, caused_by_ctrl_c
@@ -684,6 +684,12 @@ class Engine:
             offs, nbr = e.own
             ok, s_par = stretched(cand, e.pos, self.vel[k], self.V[k], e.h, offs, nbr, s.dim)
             cand, s_par = cand[ok], s_par[ok]
+            if self.metric and cand.size:  # both daughters on the DTM (not beyond its edge or on NODATA)
+                d, p = offsets(self.vel[k], cand, s_par), self.pos[k][cand]
+                ins = self.terrain.sample(np.r_[p[:, 0] - d[:, 0], p[:, 0] + d[:, 0]],
+                                          np.r_[p[:, 1] - d[:, 1], p[:, 1] + d[:, 1]])["inside"]
+                on = ins[: cand.size] & ins[cand.size:]
+                cand, s_par = cand[on], s_par[on]
             if cand.size > room:
                 first = np.argsort(-area[cand])[:room]
                 cand, s_par = cand[first], s_par[first]

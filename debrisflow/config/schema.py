@@ -536,7 +536,9 @@ class Splitting(Strict):
         "(docs/accuracy.md).",
     )
     min_height: float = Field(
-        1.0e-3, gt=0.0, description="Never split particles thinner than this (m). Default 1e-3."
+        0.01, gt=0.0, description="Never split particles thinner than this (m): a sheet thinner than the 1 cm "
+        "front threshold defines no front, and splitting mm-thin sheets of thousands of m^2 (their daughters "
+        "tens of metres apart) set off a runaway on a real DTM (hit, phi 35). Default 0.01."
     )
     max_particles_factor: float = Field(
         3.0,

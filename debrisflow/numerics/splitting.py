@@ -24,7 +24,9 @@ as 16:1 does). Only the leading particles: one with a neighbour ahead is not
 starved along the flow, and splitting the whole stretched body of a
 spreading fan multiplied the particles 2-3x on the real DTMs for the same
 travel angle, where the leading edge alone adds 1-17 %. A radially
-spreading sheet (V6) grows its area isotropically and is not split.
+spreading sheet (V6) grows its area isotropically and is not split. Nor are
+particles thinner than ``min_height`` (1 cm) or whose daughters would land
+off the DTM.
 
 Split. The particle becomes two of half its volume at +-s_par / 4 along the
 velocity (the centroids of the two halves of a segment of length s_par), with
@@ -108,6 +110,15 @@ def stretched(cand, pos, vel, V, h, offs, nbr, dim=2):
     return known & (s_par >= STRETCH * np.where(known, perp, np.inf)), s_par
 
 
+def offsets(vel, idx, s_par):
+    """The front daughters' offsets from their parents (N x 2, m): s_par / 4
+    along the velocity (along x where it is zero); the rear ones' are minus."""
+    sp = np.hypot(vel[idx, 0], vel[idx, 1])
+    e = vel[idx, :2] / np.where(sp > 0.0, sp, 1.0)[:, None]
+    e[sp == 0.0] = (1.0, 0.0)
+    return 0.25 * np.asarray(s_par, dtype=float)[:, None] * e
+
+
 def split(pos, vel, V, h, l, l0, idx, s_par, eta, dim=2):
     """Split the particles ``idx`` (extent ``s_par`` along their velocity).
 
@@ -120,10 +131,7 @@ def split(pos, vel, V, h, l, l0, idx, s_par, eta, dim=2):
     n = V.size
     if idx.size == 0:
         return pos, vel, V, l, l0, np.arange(n)
-    sp = np.hypot(vel[idx, 0], vel[idx, 1])
-    e = vel[idx, :2] / np.where(sp > 0.0, sp, 1.0)[:, None]
-    e[sp == 0.0] = (1.0, 0.0)
-    d = 0.25 * np.asarray(s_par, dtype=float)[:, None] * e
+    d = offsets(vel, idx, s_par)
     parent = np.concatenate([np.arange(n), idx])
     P = np.ascontiguousarray(pos[parent])
     P[idx] -= d
