@@ -131,7 +131,7 @@ _FULL_ONLY = pytest.mark.skipif(not FULL, reason="the full real-terrain matrix r
 # plus about 1.5 deg of the flow's spreading (centre of mass against its energy
 # line). Strict: a fix shows as XPASS and the entry goes.
 KNOWN_MISSES = {("kot", 25.0, True): "+4.45 deg", ("gar", 25.0, True): "+3.44 deg",
-                ("hit", 25.0, True): "+3.77 deg", ("hit", 35.0, True): "+3.88 deg",
+                ("hit", 25.0, True): "+3.78 deg", ("hit", 35.0, True): "+3.88 deg",
                 ("ryggfonn", 15.0, True): "+4.81 deg"}
 
 
