@@ -669,9 +669,10 @@ class Engine:
         return out, out2
 
     def split_stretched(self, ev) -> Dict[str, int]:
-        """Split in two the particles stretched along their velocity beyond
-        setup.split_area (numerics/splitting.py), within each phase's particle
-        budget (the most stretched first); returns the number split per phase."""
+        """Split in two the leading particles stretched along their velocity
+        beyond setup.split_area (numerics/splitting.py), within each phase's
+        particle budget (the most stretched first); returns the number split
+        per phase."""
         s = self.s
         done = {}
         for k in self.names:
@@ -706,13 +707,13 @@ class Engine:
             if self.energy is not None:
                 self.energy.take(k, parent, removal=False)
                 if self.metric:  # each daughter starts from its parent's state moved to its own bed
-                    z = self.terrain.sample(pos[:, 0], pos[:, 1])["z"]
-                    dz = z - e.geo.z[parent]
+                    pair = np.r_[cand, np.arange(e.n, V.size)]  # rear daughters in their parents' rows, front appended
+                    dz = self.terrain.sample(pos[pair, 0], pos[pair, 1])["z"] - np.r_[e.geo.z[cand], e.geo.z[cand]]
                     dz[~np.isfinite(dz)] = 0.0
-                    rear, front = cand, np.arange(e.n, V.size)  # the pairs: split.split keeps the rows
-                    mean = 0.5 * (dz[rear] + dz[front])  # what the pair gains on a curved bed still shows
-                    shift = np.zeros_like(dz)
-                    shift[rear], shift[front] = dz[rear] - mean, dz[front] - mean
+                    dz = dz.reshape(2, -1)
+                    dz -= dz.mean(axis=0)  # what the pair gains on a curved bed still shows
+                    shift = np.zeros(V.size)
+                    shift[pair] = dz.ravel()
                     self.energy.shift(k, shift)
             done[k] = int(cand.size)
         if done:
