@@ -23,7 +23,7 @@ a quarter of their parent's support and carries the channel's front as far
 as 16:1 does). Only the leading particles: one with a neighbour ahead is not
 starved along the flow, and splitting the whole stretched body of a
 spreading fan multiplied the particles 2-3x on the real DTMs for the same
-travel angle, where the leading edge alone adds 1-17 %. A radially
+travel angle, where the leading edge alone adds 0.2-17 %. A radially
 spreading sheet (V6) grows its area isotropically and is not split. Nor are
 particles thinner than ``min_height`` (1 cm) or whose daughters would land
 off the DTM.
