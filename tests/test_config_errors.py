@@ -294,3 +294,44 @@ def test_malformed_overrides(tmp_path, override, expected):
     msg = error_of(write(tmp_path, BASE), [override])
     assert expected in msg
     assert override.split("=")[0] in msg
+
+
+WALL_2D = """\
+dimension: 2
+phases: {fluid: {density: 1000.0}}
+initial:
+  - region: {shape: rectangle, x_min: 0, x_max: 1, y_min: 0, y_max: 1}
+    h_s: 0
+    h_w: 1
+walls:
+  - {type: polyline, points: [[-1, -1], [3, -1], [3, 3]]}
+numerics: {particle_spacing: 0.1}
+time: {end: 0.1}
+"""
+
+
+@pytest.mark.parametrize("points, closed, pair", [
+    ("[[-1, -1], [-1, -1], [3, -1]]", "false", "points 0 and 1"),
+    ("[[-1, -1], [3, -1], [3, 3], [3, 3]]", "false", "points 2 and 3"),
+    ("[[-1, -1], [3, -1], [3, 3], [-1, -1]]", "true", "points 3 and 0"),
+])
+def test_wall_with_a_zero_length_segment(tmp_path, points, closed, pair):
+    """A repeated vertex (a segment of zero length) used to end the run in a
+    ZeroDivisionError; now the case is refused, naming the wall, its line and
+    the two points (a closed ring must not repeat its first point)."""
+    text = WALL_2D.replace("points: [[-1, -1], [3, -1], [3, 3]]", f"points: {points}, closed: {closed}")
+    path = write(tmp_path, text)
+    msg = error_of(path)
+    assert str(path) in msg and f"line {line_of(text, 'polyline')}" in msg
+    assert f"walls[0]: {pair} are the same point" in msg and "consecutive points must differ" in msg
+    load_case(write(tmp_path, WALL_2D, "ok.yaml"))  # the same wall without the repeat is valid
+
+
+@pytest.mark.parametrize("value", ["true", "false"])
+def test_dimension_is_not_a_boolean(tmp_path, value):
+    """YAML true / false are not the dimensions 1 / 0 (true used to run as 1D)."""
+    text = BASE.replace("dimension: 1\n", f"dimension: {value}\n")
+    path = write(tmp_path, text)
+    msg = error_of(path)
+    assert f"line {line_of(text, 'dimension:')}" in msg
+    assert f"dimension = {value}" in msg and "must be the number 1 or 2" in msg

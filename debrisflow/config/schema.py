@@ -467,6 +467,12 @@ class PolylineWall(Strict):
         for p in self.points:
             if len(p) != 2:
                 raise ValueError(f"each point must be [x, y], got {p}")
+        ring = self.points + self.points[:1] if self.closed and len(self.points) > 2 else self.points
+        for i, (a, b) in enumerate(zip(ring[:-1], ring[1:])):
+            if a == b:
+                j = (i + 1) % len(self.points)
+                raise ValueError(f"points {i} and {j} are the same point {a}: a segment of zero length; "
+                                 "consecutive points must differ")
         return self
 
 
@@ -764,6 +770,13 @@ class Case(Strict):
     title: str = Field("", description="Free text.")
     description: str = Field("", description="Free text.")
     dimension: Literal[1, 2] = Field(description="1 (profiles along x) or 2 (plan view x, y). Required.")
+
+    @field_validator("dimension", mode="before")
+    @classmethod
+    def _dimension_is_a_number(cls, v):
+        if isinstance(v, bool):  # YAML true / false would pass as 1 / 0
+            raise ValueError(f"dimension must be the number 1 or 2, got {v!r}")
+        return v
     gravity: float = Field(G_DEFAULT, gt=0.0, description="Gravity g (m/s^2). Default 9.81.")
     bed: Bed = Field(default_factory=HorizontalBed, description="horizontal | inclined_plane | dtm. Default horizontal.")
     phases: Phases = Field(description="solid and/or fluid. Required.")
