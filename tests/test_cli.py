@@ -174,3 +174,17 @@ def test_postprocess_exit_codes(tmp_path, monkeypatch):
 
     result = invoke("postprocess", tmp_path / "nothing")
     assert result.exit_code == 2 and "no results" in result.stderr
+
+
+def test_postprocess_refuses_an_hdf5_file_that_is_not_ours(tmp_path):
+    """A valid HDF5 file without debrisflow's layout as snapshots.h5: exit 2
+    with the file named, no report written (it used to write one and exit 3
+    for an 'unknown' status)."""
+    import h5py
+
+    with h5py.File(tmp_path / "snapshots.h5", "w") as f:
+        f["x"] = [1.0, 2.0]
+    result = invoke("postprocess", tmp_path)
+    assert result.exit_code == 2, result.stderr
+    assert str(tmp_path / "snapshots.h5") in result.stderr and "not debrisflow results" in result.stderr
+    assert not (tmp_path / "report.json").exists() and not (tmp_path / "report.md").exists()

@@ -67,6 +67,9 @@ class SnapshotReader:
         with _open(self.path) as f:
             self.attrs: Dict[str, object] = {k: _py(v) for k, v in f.attrs.items()}
             snaps = f.get("snapshots")
+            if "status" not in self.attrs and "format_version" not in self.attrs:
+                raise OSError(f"{self.path} is an HDF5 file but not debrisflow results: it has neither a "
+                              "'status' nor a 'format_version' attribute (docs/output_format.md)")
             # a group without 'time' is one a running writer is creating right now
             names = sorted(snaps.keys()) if snaps is not None else []
             self._names: List[str] = [n for n in names if "time" in snaps[n].attrs]
