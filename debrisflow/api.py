@@ -90,6 +90,17 @@ class PostResult:
 
 
 # ------------------------------------------------------------------ helpers
+def height_convention(case) -> str:
+    """How the stored heights are measured: normal to the bed on an inclined
+    plane and on a DTM with the default bed-normal pressure, vertical on a
+    flat bed and with ``bed.pressure: vertical`` (the engine's cos is 1)."""
+    if case.bed.type == "inclined_plane":
+        return "bed_normal"
+    if case.bed.type == "dtm" and case.bed.pressure != "vertical":
+        return "bed_normal"
+    return "vertical"
+
+
 def root_attributes(loaded: LoadedCase, threads: Optional[int] = None) -> dict:
     """The root attributes of ``snapshots.h5`` for ``loaded`` (docs/output_format.md);
     ``threads``: the numba threads the run uses (default: the current count)."""
@@ -111,7 +122,7 @@ def root_attributes(loaded: LoadedCase, threads: Optional[int] = None) -> dict:
         "numpy_version": np.__version__,
         "numba_version": numba.__version__,
         "numba_threads": int(threads if threads is not None else numba.get_num_threads()),
-        "height_convention": "bed_normal" if inclined or case.bed.type == "dtm" else "vertical",
+        "height_convention": height_convention(case),
         "coordinates": COORDINATES,
         "coordinates_description": COORDINATES_DESCRIPTION,
         "gravity": float(case.gravity),

@@ -195,3 +195,34 @@ def test_command_line_end_to_end(case_file, tmp_path):
     result = runner.invoke(app, ["postprocess", str(out)])
     assert result.exit_code == 0, result.output
     assert "report:" in result.output and "plot:" in result.output
+
+
+@pytest.mark.parametrize("pressure, convention", [("bed_normal", "bed_normal"), ("vertical", "vertical")])
+def test_dtm_height_convention_says_what_the_heights_are(tmp_path, pressure, convention):
+    """Water 1 m thick (measured vertically) on a 20 deg DTM plane, written
+    through run_case: with the default bed-normal pressure the stored heights
+    are normal to the bed (H cos theta = 0.94 m) and the file says
+    bed_normal; with bed.pressure: vertical they are the vertical thickness
+    (1 m) and the file says vertical (it said bed_normal)."""
+    from debrisflow.terrain import generated, inclined_plane, write_geotiff
+
+    write_geotiff(tmp_path / "plane.tif", generated(inclined_plane(20.0), (-20.0, 20.0), (-20.0, 20.0), 1.0))
+    (tmp_path / "case.yaml").write_text(
+        "dimension: 2\n"
+        f"bed: {{type: dtm, file: plane.tif, pressure: {pressure}}}\n"
+        "phases: {fluid: {density: 1000.0}}\n"
+        "initial:\n"
+        "  - region: {shape: rectangle, x_min: -4, x_max: 4, y_min: -4, y_max: 4}\n"
+        "    h_s: 0\n"
+        "    h_w: 1.0\n"
+        "    thickness_measured: vertical\n"
+        "numerics: {particle_spacing: 0.5, threads: 1}\n"
+        "time: {end: 0.001}\n"
+        "output: {plots: false}\n", encoding="utf-8")
+    api.run_case(api.load_case(tmp_path / "case.yaml"), output=tmp_path / "out", progress=False)
+    with h5py.File(tmp_path / "out" / "snapshots.h5", "r") as f:
+        assert f.attrs["height_convention"] == convention
+        h = f["snapshots/000000/fluid/height"][()]
+    inner = h[h > 0.5 * h.max()]
+    expected = np.cos(np.radians(20.0)) if convention == "bed_normal" else 1.0
+    assert np.median(inner) == pytest.approx(expected, rel=0.02)
