@@ -126,7 +126,8 @@ def test_case_runs(path, tmp_path):
     res = open_results(tmp_path)
     assert res.complete and res.status == result.status
     assert res.attrs["case_hash"] == loaded.case_hash
-    assert res.attrs["height_convention"] == ("bed_normal" if case.bed.type in ("inclined_plane", "dtm") else "vertical")
+    bed_normal = case.bed.type == "inclined_plane" or (case.bed.type == "dtm" and case.bed.pressure != "vertical")
+    assert res.attrs["height_convention"] == ("bed_normal" if bed_normal else "vertical")
     assert len(res) >= 2 and res.times[0] == 0.0
 
     report = json.loads((tmp_path / "report.json").read_text())
