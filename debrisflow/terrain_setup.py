@@ -246,7 +246,7 @@ def _seed_raster(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_d
         grids = (read("h_s", "thickness") if s.h_s is not None else zero,
                  read("h_w", "thickness") if s.h_w is not None else zero)
         total = grids[0] + grids[1]
-    src = s.thickness or s.h_s or s.h_w
+    src = _resolve(base_dir, s.thickness or s.h_s or s.h_w)  # relative to the case file, as read above
     check_release(total, t, f"{field}.{'thickness' if s.thickness else 'h_s/h_w'}", src)
     if reg.thickness_measured == "bed_normal":
         cos = 1.0 / np.sqrt(1.0 + np.nan_to_num(t.zx) ** 2 + np.nan_to_num(t.zy) ** 2)

@@ -363,3 +363,34 @@ def test_geojson_bad_inputs(tmp_path):
         read_polygons(_gj(tmp_path, {"type": "Point", "coordinates": [0, 0]}), f, dtm)
     with pytest.raises(TerrainError, match=r"none\.geojson: initial\[0\]\.region\.file: no such file"):
         read_polygons(tmp_path / "none.geojson", f, dtm)
+
+
+def test_release_raster_is_checked_where_the_case_file_says(tmp_path, monkeypatch):
+    """The release raster's placement check opened its path relative to the
+    current directory: a valid case was refused ('lies entirely outside the
+    DTM') when another file of the same name, elsewhere on the map, sat in the
+    directory the run was started from. It now checks the file it reads, the
+    one beside the case file."""
+    from debrisflow.verification.runner import run_dict
+
+    case_dir, cwd = tmp_path / "case", tmp_path / "elsewhere"
+    case_dir.mkdir()
+    cwd.mkdir()
+    terrain = generated(inclined_plane(20.0), (0.0, 100.0), (0.0, 50.0), 1.0)
+    write_geotiff(case_dir / "dtm.tif", terrain)
+    th = np.zeros(terrain.shape)
+    th[10:20, 10:20] = 1.0
+    write_geotiff(case_dir / "rel.tif", terrain, th)
+    far = Terrain(terrain.z, terrain.x0 + 1e5, terrain.y0, terrain.dx, terrain.crs)
+    write_geotiff(cwd / "rel.tif", far, th)  # the same name, 100 km away
+    monkeypatch.chdir(cwd)
+    run = run_dict(dict(
+        dimension=2, bed=dict(type="dtm", file="dtm.tif"),
+        phases=dict(solid=dict(density=2000.0, basal=dict(law="coulomb", friction_angle_deg=30.0),
+                               basal_normal_stress="total")),
+        initial=[dict(region=dict(shape="raster", thickness="rel.tif"), porosity=0.0)],
+        numerics=dict(particle_spacing=2.0), time=dict(end=0.05)), case_dir)
+    assert run.stats.status == "complete"
+    # 100 m^2 x 1 m measured normal to the 20 deg bed (thickness_measured default): 100 / cos 20 deg vertically
+    volume = float(run.snapshots[0].phases["solid"]["volume"].sum())
+    assert volume == pytest.approx(100.0 / math.cos(math.radians(20.0)), rel=1e-6)
