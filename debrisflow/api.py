@@ -11,10 +11,13 @@
 the progress display as observers, finishes (or aborts) the HDF5 file, then
 writes ``report.json``, ``report.md`` and the plots. Its guarantees:
 
-* a run that ends well (``complete`` or ``stopped_at_rest``) leaves
-  ``<output>/snapshots.h5``; any other ending, including an exception or a
-  Ctrl-C anywhere while the file is open, leaves ``snapshots.partial.h5``
-  marked ``failed`` / ``interrupted`` (``docs/output_format.md``);
+* every product is written into ``<output>/incomplete/`` first; a run that
+  ends well (``complete``, ``stopped_at_rest``, ``left_dtm``) then moves them
+  up into ``<output>/``, replacing the earlier run's
+  (debrisflow/io/run_dir.py); any other ending, including an exception or a
+  Ctrl-C anywhere while the file is open, leaves them in ``incomplete/``, the
+  snapshots as ``snapshots.partial.h5`` marked ``failed`` / ``interrupted``,
+  and the earlier complete products untouched (``docs/output_format.md``);
 * an interrupted run re-raises :class:`KeyboardInterrupt` after marking the
   file (the command line exits 130);
 * a failure while building the report or the plots is logged and named in
@@ -60,8 +63,10 @@ class RunResult:
     ``status``: complete | stopped_at_rest | left_dtm | failed (an interrupted run raises
     KeyboardInterrupt instead). ``message``: why the run stopped, plus any
     report or plot failure. ``snapshots_path``: the HDF5 file written
-    (``snapshots.h5``, or ``snapshots.partial.h5`` for a failed run).
-    ``report``: the report dict (None if it could not be built)."""
+    (``snapshots.h5``, or ``incomplete/snapshots.partial.h5`` for a failed run).
+    ``report``: the report dict (None if it could not be built).
+    ``results_dir``: where this run's products are: ``output_dir`` for a run
+    that ended well, its ``incomplete/`` folder for one that did not."""
 
     status: str
     message: str
@@ -71,6 +76,7 @@ class RunResult:
     report_paths: List[pathlib.Path] = field(default_factory=list)
     plot_paths: List[pathlib.Path] = field(default_factory=list)
     snapshots_path: Optional[pathlib.Path] = None
+    results_dir: Optional[pathlib.Path] = None
 
     @property
     def ok(self) -> bool:
@@ -182,32 +188,38 @@ def _output_dir(loaded: LoadedCase, output: Optional[PathLike]) -> pathlib.Path:
     return out
 
 
-def _reports(results_dir: pathlib.Path, plots: bool):
-    """Build and write the report (and the plots): (report, report_paths,
-    plot_paths, problems). Failures are logged and returned as text."""
-    from debrisflow.io import open_results
+def _reports(snap_path: pathlib.Path, out: pathlib.Path, plots: bool):
+    """Build and write the report (and the plots) of the run whose snapshot
+    file is ``snap_path``, beside it; ``out``: the output directory, whose
+    ``snapshots.h5`` an incomplete run's report names as the earlier complete
+    result. Returns (report, report_paths, plot_paths, problems); failures are
+    logged and returned as text."""
+    from debrisflow.io import SnapshotReader
     from debrisflow.postprocess.report import build_report, write_reports
 
+    folder = snap_path.parent
     problems: List[str] = []
     report, report_paths, plot_paths = None, [], []
     try:
-        results = open_results(results_dir)
+        results = SnapshotReader(snap_path)
+        if not results.complete and (out / SNAPSHOTS_FILE).is_file():
+            results.superseded = out / SNAPSHOTS_FILE
     except Exception as exc:  # noqa: BLE001 - reported, the snapshots stay
-        log.exception("cannot read the results in %s", results_dir)
+        log.exception("cannot read the results in %s", snap_path)
         return None, [], [], [f"cannot read the results: {type(exc).__name__}: {exc}"]
     try:
         report = build_report(results)
-        report_paths = write_reports(report, results_dir)
+        report_paths = write_reports(report, folder)
     except Exception as exc:  # noqa: BLE001
-        log.exception("the report of %s failed", results_dir)
+        log.exception("the report of %s failed", snap_path)
         problems.append(f"report failed: {type(exc).__name__}: {exc}")
     if plots:
         try:
             from debrisflow.postprocess.plots import draw_plots
 
-            plot_paths = draw_plots(results, results_dir)
+            plot_paths = draw_plots(results, folder)
         except Exception as exc:  # noqa: BLE001
-            log.exception("the plots of %s failed", results_dir)
+            log.exception("the plots of %s failed", snap_path)
             problems.append(f"plots failed: {type(exc).__name__}: {exc}")
     return report, report_paths, plot_paths, problems
 
@@ -237,19 +249,28 @@ def run_case(loaded: LoadedCase, output: Optional[PathLike] = None, progress: bo
 
 
 def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunResult:
-    """run_case after lowering: the writer's whole life, then the reports."""
+    """run_case after lowering: the writer's whole life, then the reports, all
+    in the staging folder; its products replace the earlier run's only once
+    all of them are written (debrisflow/io/run_dir.py)."""
     from debrisflow import engine
     from debrisflow.io import SnapshotWriter
+    from debrisflow.io.run_dir import RunDirectory, new_run_id
     from debrisflow.io.snapshots import OutputBusyError
     from debrisflow.progress import ProgressDisplay
 
     case = loaded.case
+    rundir = RunDirectory(out)
+    attrs = root_attributes(loaded, engine.choose_threads(setup))
+    attrs["run_id"] = new_run_id()
     try:
-        writer = SnapshotWriter(out / SNAPSHOTS_FILE, root_attributes(loaded, engine.choose_threads(setup)))
+        note = rundir.prepare()
+        if note:
+            log.warning("%s", note)
+        writer = SnapshotWriter(rundir.snapshots, attrs)
     except OutputBusyError as exc:
         raise CaseError(str(exc)) from None
     except OSError as exc:
-        raise CaseError(f"cannot write {out / PARTIAL_FILE}: {exc}") from None
+        raise CaseError(f"cannot write in {rundir.stage}: {exc.strerror or exc}") from None
 
     sink = writer if case.output.snapshots else _EndpointSnapshots(writer)
     label = case.title or loaded.path.stem
@@ -273,13 +294,10 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
             except Exception:  # noqa: BLE001 - e.g. the writer broke in the crash
                 if not crashed:
                     raise
-        if stats.status == "interrupted":
-            writer.abort(stats)
-            raise KeyboardInterrupt(stats.message)
         if stats.status in SUCCESS:
             snap_path = writer.finish(stats)
         else:
-            snap_path = writer.abort(stats)  # rasters of an earlier complete run are kept as they are
+            snap_path = writer.abort(stats)
     except BaseException as exc:
         if not writer.closed:  # a Ctrl-C or an error outside engine.run
             status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
@@ -290,40 +308,61 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
                 pass
         raise
 
-    problems = []
-    if stats.status in SUCCESS:
-        problems += _terrain_outputs(out, setup, stats, pathlib.Path(snap_path))
-    report, report_paths, plot_paths, more = _reports(out, case.output.plots)
+    stage = rundir.stage
+    identity = {"run_id": attrs["run_id"], "case_hash": attrs["case_hash"], "run_status": stats.status}
+    problems = _terrain_outputs(stage, setup, stats, pathlib.Path(snap_path), identity)
+    if stats.status == "interrupted":  # the rasters and the report of the last good state, no plots
+        _reports(pathlib.Path(snap_path), out, False)
+        raise KeyboardInterrupt(stats.message)
+    report, report_paths, plot_paths, more = _reports(pathlib.Path(snap_path), out, case.output.plots)
     problems += more
+    results_dir = stage
+    if stats.status in SUCCESS:
+        try:
+            rundir.commit()
+        except OSError as exc:
+            log.exception("moving the products of %s failed", stage)
+            problems.append(f"the complete results stay in {stage}: moving them to {out} failed: "
+                            f"{exc.strerror or exc}")
+        else:
+            results_dir = out
+            snap_path = out / pathlib.Path(snap_path).name
+            report_paths = [out / p.name for p in report_paths]
+            plot_paths = [out / p.name for p in plot_paths]
     message = "; ".join([m for m in [stats.message] + problems if m])
     return RunResult(status=stats.status, message=message, output_dir=out, stats=stats, report=report,
                      report_paths=list(report_paths), plot_paths=list(plot_paths),
-                     snapshots_path=pathlib.Path(snap_path))
+                     snapshots_path=pathlib.Path(snap_path), results_dir=results_dir)
 
 
-def _terrain_outputs(out: pathlib.Path, setup, stats: RunStats, snap_path: pathlib.Path) -> List[str]:
-    """After a run that ended well: the GeoTIFFs of <out>/rasters/ (DTM runs)
-    and snapshots.xdmf beside the HDF5 file. Each file is written atomically;
-    a failure is logged and returned as a problem, never raised."""
+def _terrain_outputs(folder: pathlib.Path, setup, stats: RunStats, snap_path: pathlib.Path,
+                     identity: dict) -> List[str]:
+    """The GeoTIFFs of <folder>/rasters/ (DTM runs; for a run that did not end
+    well, those of its last good state) and, after a run that ended well,
+    snapshots.xdmf beside the HDF5 file. Each raster carries ``identity`` as
+    tags. Each file is written atomically; a failure is logged and returned
+    as a problem, never raised."""
     problems = []
     acc = stats.outputs.get("rasters")
     if acc is not None:
         try:
             from debrisflow.io.rasters import write_band
 
-            folder = out / "rasters"
-            acc.write(folder)
+            rasters = folder / "rasters"
+            acc.write(rasters, identity)
             lost = acc.summary().get("off_grid_volume_max_m3", 0.0)
             if lost > 0.0:  # kernel footprints reaching past the DTM's edge
                 problems.append(f"rasters: up to {lost:.3g} m^3 of a step's particle volume fell off the DTM "
                                 "grid (particles within a smoothing length of its edge); the thickness rasters "
                                 "miss that much")
             t = setup.terrain
-            write_band(folder / "elevation.tif", t.terrain, t.z_original, "bed elevation of the DTM window "
-                       "the run used, before any erosion", "m")
+            write_band(rasters / "elevation.tif", t.terrain, t.z_original, "bed elevation of the DTM window "
+                       "the run used, before any erosion", "m", tags=identity)
         except Exception as exc:  # noqa: BLE001
-            log.exception("the rasters of %s failed", out)
+            log.exception("the rasters of %s failed", folder)
             problems.append(f"rasters failed: {type(exc).__name__}: {exc}")
+    if stats.status not in SUCCESS:
+        return problems
     try:
         from debrisflow.io.xdmf import write_xdmf
 
@@ -331,37 +370,52 @@ def _terrain_outputs(out: pathlib.Path, setup, stats: RunStats, snap_path: pathl
     except ImportError:
         pass
     except Exception as exc:  # noqa: BLE001
-        log.exception("the XDMF file of %s failed", out)
+        log.exception("the XDMF file of %s failed", folder)
         problems.append(f"xdmf failed: {type(exc).__name__}: {exc}")
     return problems
 
 
 # --------------------------------------------------------------- postprocess
 def postprocess(output_dir: PathLike) -> PostResult:
-    """Rebuild ``report.json``, ``report.md`` and the plots of the results in
-    ``output_dir`` (the latest run there, see :func:`debrisflow.io.open_results`).
+    """Rebuild ``report.json``, ``report.md`` and the plots of the latest run
+    in ``output_dir`` (see :func:`debrisflow.io.open_results`), beside its
+    snapshot file: in ``output_dir`` for a complete run, in its
+    ``incomplete/`` folder for one that did not end well.
 
     Raises FileNotFoundError when the directory holds no snapshot file, and
-    :class:`CaseError` when the file cannot be read."""
+    :class:`CaseError` when the file cannot be read or the rasters beside it
+    are another run's."""
     from debrisflow.io import open_results
+    from debrisflow.io.run_dir import COMMIT_FILE, INCOMPLETE_DIR, MixedRunsError, RunDirectory
     from debrisflow.postprocess.plots import draw_plots
     from debrisflow.postprocess.report import build_report, write_reports
+    from debrisflow.postprocess.terrain_report import has_rasters, load_rasters
 
     out = pathlib.Path(output_dir).expanduser()
     if not out.is_dir():
         raise FileNotFoundError(f"{out} is not a directory of results (no such directory)")
-    if not ((out / SNAPSHOTS_FILE).is_file() or (out / PARTIAL_FILE).is_file()):
-        raise FileNotFoundError(
-            f"neither {SNAPSHOTS_FILE} nor {PARTIAL_FILE} is in {out}: is it the output "
-            "directory of a `debrisflow run` (its output.directory, or --output)?"
-        )
+    if (out / INCOMPLETE_DIR / COMMIT_FILE).is_file():  # a complete run's products, their move cut short
+        RunDirectory(out).commit()
     try:
         results = open_results(out)
+    except FileNotFoundError:
+        raise FileNotFoundError(
+            f"neither {SNAPSHOTS_FILE} nor {INCOMPLETE_DIR}/{PARTIAL_FILE} is in {out}: is it the output "
+            "directory of a `debrisflow run` (its output.directory, or --output)?"
+        ) from None
     except OSError as exc:
         raise CaseError(f"cannot read the results in {out}: {exc}") from None
+    folder = results.path.parent
+    if has_rasters(folder):
+        try:
+            load_rasters(folder, str(results.attrs.get("run_id", "")))
+        except MixedRunsError as exc:
+            raise CaseError(f"{results.path}: {exc}") from None
+        except (OSError, ValueError) as exc:
+            raise CaseError(f"cannot read the rasters beside {results.path}: {exc}") from None
     report = build_report(results)
-    report_paths = write_reports(report, out)
-    plot_paths = draw_plots(results, out)
+    report_paths = write_reports(report, folder)
+    plot_paths = draw_plots(results, folder)
     if results.path.name == SNAPSHOTS_FILE:
         from debrisflow.io.xdmf import write_xdmf
 

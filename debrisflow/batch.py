@@ -247,7 +247,7 @@ def _worker_run(index: int, item: Item) -> dict:
 def _lost(item: Item, exc: BaseException) -> dict:
     return {"case": str(item.path), "output": str(item.output), "status": "failed",
             "message": f"the worker process running it died ({type(exc).__name__}: {exc}); "
-                       "its results, if any, are marked incomplete (snapshots.partial.h5)"}
+                       "its results, if any, are marked incomplete (incomplete/snapshots.partial.h5)"}
 
 
 def _not_run(item: Item) -> dict:

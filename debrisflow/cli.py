@@ -114,10 +114,12 @@ def run(
     status = str(getattr(result, "status", "failed"))
     message = str(getattr(result, "message", "") or "")
     out_dir = getattr(result, "output_dir", None)
-    lines = [f"status: {status}" + (f" ({message})" if message else ""), f"output: {out_dir}"]
+    lines = [f"status: {status}" + (f" ({message})" if message else "")]
     if status in SUCCESS:
-        typer.echo("\n".join(lines))
+        typer.echo("\n".join(lines + [f"output: {out_dir}"]))
         raise typer.Exit(EXIT_OK)
+    lines.append(f"incomplete results: {getattr(result, 'results_dir', None) or out_dir} (the earlier complete "
+                 f"results in {out_dir}, if any, are untouched)")
     _err("\n".join(lines))
     raise typer.Exit(EXIT_INTERRUPTED if status == "interrupted" else EXIT_FAILED)
 
@@ -163,7 +165,7 @@ def _run_batch(cases, overrides, output, jobs, summary, quiet) -> None:
         res = batch.run_batch(items, jobs=jobs, progress=not quiet and jobs == 1, on_done=on_done,
                               on_start=on_start)
     except KeyboardInterrupt:  # a second Ctrl-C while the running cases were being stopped
-        _err("interrupted: the running cases' results are marked incomplete (snapshots.partial.h5)")
+        _err("interrupted: the running cases' results are marked incomplete (incomplete/snapshots.partial.h5)")
         raise typer.Exit(EXIT_INTERRUPTED)
     counts = ", ".join(f"{n} {s}" for s in (*batch.OK_STATUSES, "failed", "interrupted", batch.NOT_RUN)
                        if (n := res.count(s)))

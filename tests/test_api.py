@@ -177,7 +177,7 @@ def test_postprocess_rebuilds_report_and_plots(case_file, tmp_path):
 
 
 def test_postprocess_without_results(tmp_path):
-    with pytest.raises(FileNotFoundError, match="neither snapshots.h5 nor snapshots.partial.h5"):
+    with pytest.raises(FileNotFoundError, match="neither snapshots.h5 nor incomplete/snapshots.partial.h5"):
         api.postprocess(tmp_path)
     with pytest.raises(FileNotFoundError, match="no such directory"):
         api.postprocess(tmp_path / "missing")

@@ -135,7 +135,7 @@ def test_a_batch_gives_the_single_runs_answers_and_survives_a_failure(tmp_path, 
     rows = read_summary(summary)  # the final table: no case pending
     assert [rows[k]["status"] for k in ("a.yaml", "stops.yaml", "b.yaml")] == ["complete", "failed", "complete"]
     assert "reached time.max_steps = 1" in rows["stops.yaml"]["message"]
-    assert (tmp_path / "runs/stops/snapshots.partial.h5").is_file()
+    assert (tmp_path / "runs/stops/incomplete/snapshots.partial.h5").is_file()
     assert not (tmp_path / "runs/stops/snapshots.h5").exists()
     # the same case run alone
     single = invoke("run", a, *QUICK, "--output", tmp_path / "alone", "--quiet")
@@ -162,7 +162,7 @@ def test_ctrl_c_marks_the_running_cases_and_starts_no_more(tmp_path):
            "--set", "numerics.particle_spacing=0.02", "--jobs", "2"]
     proc = subprocess.Popen(cmd, cwd=tmp_path, start_new_session=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    started = [tmp_path / f"runs/{n}/snapshots.partial.h5" for n in ("a", "b")]
+    started = [tmp_path / f"runs/{n}/incomplete/snapshots.partial.h5" for n in ("a", "b")]
     deadline = time.monotonic() + 120
     while not all(p.exists() for p in started) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.1)

@@ -96,7 +96,7 @@ def fake_run(out, phases=("solid", "fluid"), monitor=False, finish=True, sign=1.
 def test_report_numbers_equal_the_constructed_ones(tmp_path, monitor):
     rep = build_report(fake_run(tmp_path, monitor=monitor))
     assert rep["complete"] is True and rep["status"] == "complete"
-    assert rep["case"] == {"title": "fake dam break", "hash": "f00d"}
+    assert rep["case"] == {"title": "fake dam break", "hash": "f00d", "run_id": None}
     assert rep["settings"]["runout_direction"] == [1.0]
     assert rep["units"]["volume"].startswith("m^2") and rep["units"]["mass"].startswith("kg/m")
     s, f = rep["phases"]["solid"], rep["phases"]["fluid"]

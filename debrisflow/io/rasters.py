@@ -281,12 +281,13 @@ class RasterAccumulator:
                 "m", f"bed depth entrained, {vert}; NODATA: not erodible")
         return out
 
-    def write(self, directory) -> list[Path]:
-        """Write every raster as ``directory/<name>.tif``; returns the paths."""
+    def write(self, directory, identity: dict | None = None) -> list[Path]:
+        """Write every raster as ``directory/<name>.tif``; returns the paths.
+        ``identity`` (the run id, case hash and status) goes into every file's tags."""
         directory = Path(directory)
         os.makedirs(directory, exist_ok=True)
         tags = {"threshold_m": self.threshold, "phases": ",".join(self.names),
-                "densities_kg_m3": ",".join(f"{r:g}" for r in self.rho)}
+                "densities_kg_m3": ",".join(f"{r:g}" for r in self.rho), **(identity or {})}
         return [write_band(directory / f"{name}.tif", self.grid, v, d, u, tags=tags)
                 for name, (v, d, u) in self.rasters().items()]
 

@@ -1,9 +1,9 @@
 """Reading a run's results back: :func:`open_results` and :class:`SnapshotReader`.
 
 ``open_results(output_dir)`` picks the file that holds the *latest* run of an
-output directory: ``snapshots.partial.h5`` when it exists and is newer than
-``snapshots.h5`` (a run that failed, was interrupted or killed, or is still
-going), else ``snapshots.h5``. Such results are flagged ``complete == False``;
+output directory: ``incomplete/snapshots.partial.h5`` when it exists and is
+newer than ``snapshots.h5`` (a run that failed, was interrupted or killed, or
+is still going), else ``snapshots.h5``. Such results are flagged ``complete == False``;
 pass ``prefer="complete"`` to read the earlier complete file instead.
 
 The reader keeps no file open between calls (each access opens the file
@@ -203,20 +203,28 @@ Results = SnapshotReader
 def open_results(output_dir: os.PathLike | str, prefer: str = "latest") -> Results:
     """Open the results in ``output_dir`` (or a snapshot file given directly).
 
-    ``prefer="latest"`` (default): the partial file if it is newer than the
-    complete one or the only one, flagged incomplete. ``prefer="complete"``:
-    the complete ``snapshots.h5`` whenever it exists. Raises FileNotFoundError
-    when there is no snapshot file, OSError when the chosen one is unreadable."""
+    An output directory holds its last complete run's ``snapshots.h5`` and, in
+    ``incomplete/``, the ``snapshots.partial.h5`` of a run that has not ended
+    well (debrisflow/io/run_dir.py; a ``snapshots.partial.h5`` beside
+    ``snapshots.h5`` is the layout of earlier versions). ``prefer="latest"``
+    (default): the partial file if it is newer than the complete one or the
+    only one, flagged incomplete. ``prefer="complete"``: the complete
+    ``snapshots.h5`` whenever it exists. Raises FileNotFoundError when there
+    is no snapshot file, OSError when the chosen one is unreadable."""
+    from debrisflow.io.run_dir import INCOMPLETE_DIR
+
     if prefer not in ("latest", "complete"):
         raise ValueError(f"prefer must be 'latest' or 'complete', got {prefer!r}")
     target = Path(output_dir)
     if target.is_file():
         return SnapshotReader(target)
-    full, partial = target / SNAPSHOTS_FILE, target / PARTIAL_FILE
-    has_full, has_partial = full.is_file(), partial.is_file()
-    if not (has_full or has_partial):
-        raise FileNotFoundError(f"no {SNAPSHOTS_FILE} or {PARTIAL_FILE} in {target}")
-    use_partial = has_partial and not (
+    full = target / SNAPSHOTS_FILE
+    partials = [p for p in (target / INCOMPLETE_DIR / PARTIAL_FILE, target / PARTIAL_FILE) if p.is_file()]
+    has_full = full.is_file()
+    if not (has_full or partials):
+        raise FileNotFoundError(f"no {SNAPSHOTS_FILE} or {INCOMPLETE_DIR}/{PARTIAL_FILE} in {target}")
+    partial = max(partials, key=lambda p: p.stat().st_mtime_ns) if partials else None
+    use_partial = partial is not None and not (
         has_full and (prefer == "complete" or full.stat().st_mtime_ns > partial.stat().st_mtime_ns)
     )
     if not use_partial:

@@ -295,23 +295,30 @@ class OutputBusyError(RuntimeError):
     the same output directory)."""
 
 
+def check_not_busy(partial: Path) -> None:
+    """Raise :class:`OutputBusyError` when another run holds ``partial`` open
+    for writing (HDF5's file lock); an unreadable leftover is not busy."""
+    if not partial.exists():
+        return
+    try:
+        with h5py.File(partial, "r"):  # takes a shared lock: fails if a writer holds it
+            pass
+    except BlockingIOError as exc:
+        raise OutputBusyError(
+            f"{partial} is being written by another run; use another output directory "
+            "or wait for that run to end"
+        ) from exc
+    except OSError:
+        pass  # unreadable leftover (killed while writing)
+
+
 def _create_partial(partial: Path) -> h5py.File:
     """Create ``partial`` anew, refusing when another run holds it open.
 
     A leftover of a failed or killed run is replaced. The check matters:
     opening with mode 'w' truncates a file before HDF5 notices its lock."""
-    if partial.exists():
-        try:
-            with h5py.File(partial, "r"):  # takes a shared lock: fails if a writer holds it
-                pass
-        except BlockingIOError as exc:
-            raise OutputBusyError(
-                f"{partial} is being written by another run; use another output directory "
-                "or wait for that run to end"
-            ) from exc
-        except OSError:
-            pass  # unreadable leftover (killed while writing): replaced below
-        partial.unlink(missing_ok=True)
+    check_not_busy(partial)
+    partial.unlink(missing_ok=True)
     return h5py.File(partial, "w-")
 
 

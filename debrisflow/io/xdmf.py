@@ -174,6 +174,12 @@ def write_xdmf(snapshots_path: os.PathLike | str) -> Path:
     b = _Builder(h5.name, zpath.name)
     root = ET.Element("Xdmf", Version="2.0")
     domain = ET.SubElement(root, "Domain")
+    with _open(h5) as f:  # the run it describes (debrisflow/io/run_dir.py)
+        for key in ("run_id", "case_hash"):
+            if key in f.attrs:
+                value = f.attrs[key]
+                ET.SubElement(domain, "Information", Name=key,
+                              Value=value.decode() if isinstance(value, bytes) else str(value))
     series = ET.SubElement(domain, "Grid", Name="particles", GridType="Collection", CollectionType="Temporal")
     with _open(h5) as f:
         for name in _snapshot_names(f):

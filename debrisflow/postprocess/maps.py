@@ -24,7 +24,7 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
-from debrisflow.postprocess.plots import PHASE_COLOURS, _save
+from debrisflow.postprocess.plots import PHASE_COLOURS, _save, png_metadata
 from debrisflow.postprocess.terrain_report import Raster, load_rasters
 
 #: name -> (title, colour-bar label, scale from SI, colormap); drawn in this order.
@@ -130,7 +130,8 @@ def _base(ax, r: Dict[str, Raster], shade: np.ndarray, thr: float) -> None:
         ax.plot([], [], color="red", lw=1.2, label=f"release area (thickness >= {thr:g} m)")
 
 
-def _map(r: Dict[str, Raster], name: str, shade, thr: float, view, out: Path, title: str) -> Path:
+def _map(r: Dict[str, Raster], name: str, shade, thr: float, view, out: Path, title: str,
+         metadata: Optional[dict] = None) -> Path:
     label, cbar, scale, cmap_name = MAPS[name]
     v = r[name].values
     hide = ~visible(r, name, thr)
@@ -155,7 +156,7 @@ def _map(r: Dict[str, Raster], name: str, shade, thr: float, view, out: Path, ti
     ax.set_title(f"{label}{': ' + title if title else ''}")
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper right", fontsize="small")
-    return _save(fig, out / f"map_{name}.png")
+    return _save(fig, out / f"map_{name}.png", metadata)
 
 
 def _front_travel(results, out: Path) -> Optional[Path]:
@@ -177,7 +178,7 @@ def _front_travel(results, out: Path) -> Optional[Path]:
     ax.set_title("Front travel distance against time")
     ax.grid(alpha=0.3)
     ax.legend()
-    return _save(fig, out / "front_travel.png")
+    return _save(fig, out / "front_travel.png", png_metadata(results))
 
 
 def draw_maps(results_dir: os.PathLike | str, out_dir: os.PathLike | str, *, threshold: float = 0.01,
@@ -189,11 +190,6 @@ def draw_maps(results_dir: os.PathLike | str, out_dir: os.PathLike | str, *, thr
     transparent. Raises ValueError / OSError for missing or unreadable rasters."""
     out = Path(out_dir)
     thr = float(threshold)
-    full = load_rasters(results_dir)
-    view = _view(full, thr)
-    r = _crop(full, view)
-    shade = hillshade(r["elevation"].values, r["elevation"].dx)
-    paths: List[Optional[Path]] = [_map(r, name, shade, thr, view, out, title) for name in MAPS if name in r]
     if results is None:
         from debrisflow.io import open_results
 
@@ -201,5 +197,11 @@ def draw_maps(results_dir: os.PathLike | str, out_dir: os.PathLike | str, *, thr
             results = open_results(results_dir)
         except (FileNotFoundError, OSError):
             results = None
+    full = load_rasters(results_dir, str(results.attrs.get("run_id", "")) if results is not None else "")
+    view = _view(full, thr)
+    r = _crop(full, view)
+    shade = hillshade(r["elevation"].values, r["elevation"].dx)
+    meta = png_metadata(results)
+    paths: List[Optional[Path]] = [_map(r, name, shade, thr, view, out, title, meta) for name in MAPS if name in r]
     paths.append(_front_travel(results, out))
     return [p for p in paths if p is not None]

@@ -64,6 +64,7 @@ def render_markdown(report: dict) -> str:
             ["Status", f"{report.get('status')}" + (f" ({report['status_message']})" if report.get("status_message") else "")],
             ["Complete", _f(bool(report.get("complete")))],
             ["Case hash", _f(report.get("case", {}).get("hash"))],
+            ["Run id", _f(report.get("case", {}).get("run_id"))],
             ["Results file", f"`{report.get('source')}`"],
             ["Dimension", _f(cfg.get("dimension"))],
             ["Snapshots", f"{report.get('snapshots')} (t = {_f(report.get('time_initial_s'))} to {_f(report.get('time_final_s'))} s)"],

@@ -32,10 +32,18 @@ LEGEND_MAX_TIMES = 10
 DPI = 150
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def png_metadata(results) -> dict:
+    """The PNG text chunks that say which run a plot shows: its run id and case hash."""
+    attrs = results.attrs if results is not None else {}
+    return {"Software": f"debrisflow {attrs.get('debrisflow_version', '')}".strip(),
+            "Description": f"run_id={attrs.get('run_id', '')} case_hash={attrs.get('case_hash', '')} "
+                           f"status={attrs.get('status', '')}"}
+
+
+def _save(fig: Figure, path: Path, metadata: Optional[dict] = None) -> Path:
     FigureCanvasAgg(fig)
     with atomic.replacing(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI)
+        fig.savefig(tmp, format="png", dpi=DPI, metadata=metadata)
     return path
 
 
@@ -115,7 +123,7 @@ def _profiles(results, snaps, out: Path) -> Path:
     ax.set_title("Flow-depth profiles" + (" (solid dashed, total solid line)" if two_phase else f" ({results.phases[0]})"))
     if handles:
         ax.legend(handles=handles, fontsize="small", ncol=2 if len(handles) > 6 else 1)
-    return _save(fig, out / "profiles.png")
+    return _save(fig, out / "profiles.png", png_metadata(results))
 
 
 def _porosity(results, snaps, out: Path) -> Optional[Path]:
@@ -143,7 +151,7 @@ def _porosity(results, snaps, out: Path) -> Optional[Path]:
     ax.set_title("Porosity at the solid particles")
     if len(snaps) <= LEGEND_MAX_TIMES:
         ax.legend(fontsize="small")
-    return _save(fig, out / "porosity.png")
+    return _save(fig, out / "porosity.png", png_metadata(results))
 
 
 def _front(results, cfg, snaps, out: Path) -> Optional[Path]:
@@ -163,7 +171,7 @@ def _front(results, cfg, snaps, out: Path) -> Optional[Path]:
     ax.set_title(f"Front (height contour {cfg['front_threshold_m']:g} m) against time")
     ax.grid(alpha=0.3)
     ax.legend()
-    return _save(fig, out / "front.png")
+    return _save(fig, out / "front.png", png_metadata(results))
 
 
 def direction_label(u) -> str:
@@ -211,7 +219,7 @@ def _depth_map(results, out: Path) -> Path:
     ax.set_title(f"Flow depth at t = {last.time:g} s")
     ax.legend(loc="upper right", fontsize="small")
     ax.grid(alpha=0.2)
-    return _save(fig, out / "depth_map.png")
+    return _save(fig, out / "depth_map.png", png_metadata(results))
 
 
 def draw_plots(results, output_dir: os.PathLike | str) -> List[Path]:

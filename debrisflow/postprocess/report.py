@@ -199,11 +199,13 @@ def build_report(results, *, observed_travel_angle_deg: Optional[float] = None) 
         "status_message": results.status_message,
         "warnings": warnings,
         "source": results.path.name,
-        "superseded_complete": results.superseded.name if results.superseded is not None else None,
+        "superseded_complete": (os.path.relpath(results.superseded, results.path.parent)
+                                if results.superseded is not None else None),
         "generated": now_iso(),
         "case": {
             "title": (results.case.get("title") or attrs.get("title") or ""),
             "hash": attrs.get("case_hash"),
+            "run_id": attrs.get("run_id"),
         },
         "versions": {
             "debrisflow": attrs.get("debrisflow_version"),

@@ -60,6 +60,7 @@ class Raster:
     y0: float
     dx: float
     crs: str = ""
+    run_id: str = ""  # the tag of the run that wrote it ("" for files without one)
 
     @property
     def cell_area(self) -> float:
@@ -107,15 +108,24 @@ def read_raster(path: os.PathLike | str) -> Raster:
             raise ValueError(f"{path}: not a north-up raster with square cells (transform {tuple(t)[:6]})")
         values = src.read(1, masked=True).astype(np.float64).filled(np.nan)
         crs = src.crs.to_string() if src.crs else ""
+        run_id = src.tags().get("run_id", "")
     dx = float(t.a)
-    return Raster(values=values, x0=t.c + 0.5 * dx, y0=t.f - 0.5 * dx, dx=dx, crs=crs)
+    return Raster(values=values, x0=t.c + 0.5 * dx, y0=t.f - 0.5 * dx, dx=dx, crs=crs, run_id=run_id)
 
 
-def load_rasters(results_dir: os.PathLike | str) -> Dict[str, Raster]:
+def load_rasters(results_dir: os.PathLike | str, run_id: str = "") -> Dict[str, Raster]:
     """Every ``rasters/*.tif`` of an output directory by file stem; they must
-    share elevation.tif's grid (ValueError naming the file otherwise)."""
+    share elevation.tif's grid (ValueError naming the file otherwise) and,
+    when ``run_id`` is given, carry that run id (MixedRunsError otherwise)."""
+    from debrisflow.io.run_dir import MixedRunsError
+
     folder = Path(results_dir) / RASTERS_DIR
     rasters = {p.stem: read_raster(p) for p in sorted(folder.glob("*.tif"))}
+    if run_id:
+        for name, r in rasters.items():
+            if r.run_id != run_id:
+                raise MixedRunsError(f"{folder / (name + '.tif')} is from run {r.run_id or '(no run id)'}, not "
+                                     f"from run {run_id} of the snapshots: the files of two runs cannot be combined")
     if "elevation" not in rasters:
         raise ValueError(f"{folder}: no elevation.tif (the DTM window of the run)")
     ref = rasters["elevation"]
@@ -246,9 +256,6 @@ def terrain_summary(results_dir: os.PathLike | str, threshold: float, *, observe
     ``results``: its :class:`debrisflow.io.Results` (opened here when None)
     for the flow path and the run statistics. Raises ValueError / OSError for
     missing or unreadable rasters."""
-    r = load_rasters(results_dir)
-    thr = float(threshold)
-    elev = r["elevation"]
     if results is None:
         from debrisflow.io import open_results
 
@@ -256,6 +263,9 @@ def terrain_summary(results_dir: os.PathLike | str, threshold: float, *, observe
             results = open_results(results_dir)
         except (FileNotFoundError, OSError):
             results = None
+    r = load_rasters(results_dir, str(results.attrs.get("run_id", "")) if results is not None else "")
+    thr = float(threshold)
+    elev = r["elevation"]
     com = centre_of_mass_path(results.path) if results is not None and len(results) else np.empty((0, 2))
     stats = (results.stats if results is not None else None) or {}
     dep, rel, ero = r.get("deposit_thickness"), r.get("release_thickness"), r.get("erosion_depth")
