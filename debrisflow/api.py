@@ -40,6 +40,7 @@ from typing import List, Optional, Union
 
 from debrisflow.config.loader import CaseError, LoadedCase, load_case  # noqa: F401
 from debrisflow.io.layout import PARTIAL_FILE, SNAPSHOTS_FILE, SUCCESS, json_text
+from debrisflow import signals
 from debrisflow.records import RunStats, Snapshot, caused_by_ctrl_c
 
 PathLike = Union[str, os.PathLike]
@@ -96,6 +97,10 @@ class PostResult:
 
 
 # ------------------------------------------------------------------ helpers
+def _signal_name() -> str:
+    return signals.describe(signals.received())
+
+
 def height_convention(case) -> str:
     """How the stored heights are measured: normal to the bed on an inclined
     plane and on a DTM with the default bed-normal pressure, vertical on a
@@ -255,7 +260,7 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
     from debrisflow import engine
     from debrisflow.io import SnapshotWriter
     from debrisflow.io.run_dir import RunDirectory, new_run_id
-    from debrisflow.io.snapshots import OutputBusyError
+    from debrisflow.io.snapshots import OutputBusyError, OutputWriteError
     from debrisflow.progress import ProgressDisplay
 
     case = loaded.case
@@ -266,7 +271,7 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
         note = rundir.prepare()
         if note:
             log.warning("%s", note)
-        writer = SnapshotWriter(rundir.snapshots, attrs)
+        writer = SnapshotWriter(rundir.snapshots, attrs, reserve=_reserve_bytes(setup))
     except OutputBusyError as exc:
         raise CaseError(str(exc)) from None
     except OSError as exc:
@@ -282,7 +287,11 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
         except Exception as exc:  # noqa: BLE001 - a bug or a breakdown: mark the file, report it
             crashed = True
             if caused_by_ctrl_c(exc):  # outside the engine's loop (its set-up): the user's Ctrl-C
-                stats = RunStats(status="interrupted", message="interrupted (Ctrl-C)",
+                stats = RunStats(status="interrupted", message=f"interrupted ({_signal_name()})",
+                                 particles={k: p.n for k, p in setup.phases.items()})
+            elif isinstance(exc, OSError):  # a write error (debrisflow.io.snapshots.OutputWriteError): one line
+                stats = RunStats(status="failed", message=exc.strerror if isinstance(exc, OutputWriteError)
+                                 else f"cannot write the results: {exc.strerror or exc}",
                                  particles={k: p.n for k, p in setup.phases.items()})
             else:
                 log.error("the run of %s raised:\n%s", loaded.path, traceback.format_exc())
@@ -303,12 +312,22 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
             status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
             try:
                 writer.abort(RunStats(status=status, message=f"{type(exc).__name__}: {exc}"
-                                      if status == "failed" else "interrupted by the user (Ctrl-C)"))
+                                      if status == "failed" else f"interrupted ({_signal_name()})"))
             except Exception:  # noqa: BLE001 - never mask the original exception
                 pass
         raise
 
     stage = rundir.stage
+    if not stage.is_dir():  # the output directory was deleted or moved while the run was going
+        if stats.status == "interrupted":
+            raise KeyboardInterrupt(stats.message)
+        return RunResult(status="failed", message=f"{stats.message}; {stage} is gone: nothing more was written",
+                         output_dir=out, stats=stats, snapshots_path=pathlib.Path(snap_path), results_dir=stage)
+    if writer.broken:  # HDF5 failed to write: the file cannot be read back, and the disk is likely full
+        if stats.status == "interrupted":
+            raise KeyboardInterrupt(stats.message)
+        return RunResult(status="failed", message=f"{stats.message}; no report or rasters were written",
+                         output_dir=out, stats=stats, snapshots_path=pathlib.Path(snap_path), results_dir=stage)
     identity = {"run_id": attrs["run_id"], "case_hash": attrs["case_hash"], "run_status": stats.status}
     problems = _terrain_outputs(stage, setup, stats, pathlib.Path(snap_path), identity)
     if stats.status == "interrupted":  # the rasters and the report of the last good state, no plots
@@ -318,6 +337,7 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
     problems += more
     results_dir = stage
     if stats.status in SUCCESS:
+        signals.check()  # an interrupt lost during the reports: the products stay in incomplete/
         try:
             rundir.commit()
         except OSError as exc:
@@ -333,6 +353,21 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
     return RunResult(status=stats.status, message=message, output_dir=out, stats=stats, report=report,
                      report_paths=list(report_paths), plot_paths=list(plot_paths),
                      snapshots_path=pathlib.Path(snap_path), results_dir=results_dir)
+
+
+def _reserve_bytes(setup) -> int:
+    """Free space the snapshot writer keeps for what is written after the last
+    snapshot: closing the file, the report, the plots (a few MB) and, on a
+    DTM, the rasters (float32, at most about 16 of them on the window's grid;
+    compressed, they take less)."""
+    from debrisflow.io.snapshots import DEFAULT_RESERVE
+
+    plots = 4 << 20
+    rasters = 0
+    if setup.rasters and setup.terrain is not None:
+        ny, nx = setup.terrain.terrain.z.shape
+        rasters = 16 * 4 * ny * nx
+    return DEFAULT_RESERVE + plots + rasters
 
 
 def _terrain_outputs(folder: pathlib.Path, setup, stats: RunStats, snap_path: pathlib.Path,

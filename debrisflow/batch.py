@@ -191,6 +191,12 @@ def _summary_fields(result) -> dict:
     }
 
 
+def _interrupted_message() -> str:
+    from debrisflow import signals
+
+    return f"interrupted ({signals.describe(signals.received())}): results marked incomplete"
+
+
 def run_one(item: Item, progress: bool = False) -> dict:
     """Run one case of the batch; never raises: a row of the summary table."""
     from debrisflow import api
@@ -203,10 +209,10 @@ def run_one(item: Item, progress: bool = False) -> dict:
     except CaseError as exc:  # found only at run time: an unreadable DTM, an output directory in use
         row.update(status="failed", message=str(exc))
     except KeyboardInterrupt:
-        row.update(status="interrupted", message="interrupted (Ctrl-C): results marked incomplete")
+        row.update(status="interrupted", message=_interrupted_message())
     except Exception as exc:  # noqa: BLE001 - run_case reports engine failures itself; anything else lands here
         if caused_by_ctrl_c(exc):
-            row.update(status="interrupted", message="interrupted (Ctrl-C): results marked incomplete")
+            row.update(status="interrupted", message=_interrupted_message())
         else:
             row.update(status="failed", message=f"{type(exc).__name__}: {exc}")
     else:
@@ -234,14 +240,28 @@ def _worker_run(index: int, item: Item) -> dict:
         return _not_run(item)
     if _STARTED is not None:
         _STARTED.put(index)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
+    from debrisflow import signals
+
+    with signals.handling():  # Ctrl-C, SIGTERM, SIGHUP interrupt the case; ignored again after it
         row = run_one(item, progress=False)
-    finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
     if row["status"] == "interrupted" and _STOP is not None:  # before the parent's own flag can reach us
         _STOP.set()
     return row
+
+
+def _forward_to_workers(pool) -> None:
+    """After SIGTERM or SIGHUP to the batch (a Ctrl-C reaches the workers
+    through the terminal's process group already): interrupt the running
+    cases as Ctrl-C would."""
+    from debrisflow import signals
+
+    if signals.received() in (None, signal.SIGINT):
+        return
+    for proc in list(getattr(pool, "_processes", {}).values()):  # the executor's worker processes
+        try:
+            os.kill(proc.pid, signal.SIGINT)
+        except (OSError, AttributeError):
+            pass
 
 
 def _lost(item: Item, exc: BaseException) -> dict:
@@ -318,6 +338,7 @@ def run_batch(items: Sequence[Item], jobs: int = 1, progress: bool = False,
                 stop.set()
                 for f in futures:
                     f.cancel()
+                _forward_to_workers(pool)
                 for f, i in futures.items():  # the running ones got the Ctrl-C too: they mark their results
                     if rows[i] is None and not f.cancelled():
                         try:

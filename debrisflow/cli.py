@@ -7,7 +7,8 @@
 
 Exit codes: 0 success; 1 the run failed; 2 bad input (case file, override,
 missing results: the message is printed, no traceback); 3 ``postprocess`` on
-a run marked incomplete; 130 interrupted (Ctrl-C).
+a run marked incomplete; 130 / 143 / 129 interrupted (Ctrl-C / SIGTERM /
+SIGHUP: 128 + the signal's number).
 
 Only light modules are imported at the top so that ``debrisflow --help`` is
 quick; the engine (numba) is imported by the ``run`` command itself.
@@ -15,6 +16,7 @@ quick; the engine (numba) is imported by the ``run`` command itself.
 
 from __future__ import annotations
 
+import os
 import pathlib
 import sys
 from typing import List, Optional
@@ -38,7 +40,21 @@ app = typer.Typer(
 
 
 def _err(message: str) -> None:
-    typer.echo(message, err=True)
+    try:
+        typer.echo(message, err=True)
+    except OSError:  # no terminal left (SIGHUP) or a closed pipe: the exit code still tells
+        pass
+
+
+def _interrupted_exit(where) -> "typer.Exit":
+    """The message and exit code (128 + signal) of a run ended by Ctrl-C, SIGTERM or SIGHUP."""
+    from debrisflow import signals
+
+    signum = signals.received()
+    what = f"interrupted ({signals.describe(signum)})"
+    _err(f"{what}: this run's results are marked incomplete in {where}/incomplete; the earlier complete "
+         f"results in {where}, if any, are untouched" if where else what)
+    return typer.Exit(signals.exit_code(signum))
 
 
 def _version_callback(value: bool) -> None:
@@ -96,18 +112,20 @@ def run(
         _run_batch(cases, overrides, output, jobs, summary, quiet)
     case = cases[0]
     loaded = None
-    try:
-        from debrisflow import api
+    from debrisflow import signals
 
-        loaded = api.load_case(case, overrides)
-        result = api.run_case(loaded, output=output, progress=not quiet)
+    try:
+        with signals.handling():
+            from debrisflow import api
+
+            loaded = api.load_case(case, overrides)
+            result = api.run_case(loaded, output=output, progress=not quiet)
     except CaseError as exc:
         _err(str(exc))
         raise typer.Exit(EXIT_BAD_INPUT)
     except KeyboardInterrupt:
         where = output if output is not None else (loaded.output_dir if loaded is not None else None)
-        _err(f"interrupted: results marked incomplete in {where}" if where else "interrupted")
-        raise typer.Exit(EXIT_INTERRUPTED)
+        raise _interrupted_exit(where)
 
     from debrisflow.io.layout import SUCCESS
 
@@ -161,21 +179,24 @@ def _run_batch(cases, overrides, output, jobs, summary, quiet) -> None:
         if not quiet:
             typer.echo(f"started  {items[i].path} -> {items[i].output}")
 
+    from debrisflow import signals
+
     try:
-        res = batch.run_batch(items, jobs=jobs, progress=not quiet and jobs == 1, on_done=on_done,
-                              on_start=on_start)
+        with signals.handling():
+            res = batch.run_batch(items, jobs=jobs, progress=not quiet and jobs == 1, on_done=on_done,
+                                  on_start=on_start)
     except KeyboardInterrupt:  # a second Ctrl-C while the running cases were being stopped
         _err("interrupted: the running cases' results are marked incomplete (incomplete/snapshots.partial.h5)")
-        raise typer.Exit(EXIT_INTERRUPTED)
+        raise typer.Exit(signals.exit_code(signals.received()))
     counts = ", ".join(f"{n} {s}" for s in (*batch.OK_STATUSES, "failed", "interrupted", batch.NOT_RUN)
                        if (n := res.count(s)))
     typer.echo(f"{total} case(s) in {res.wall_s:.1f} s: {counts}")
     if summary is not None:
         if not write_summary(res.rows):
-            raise typer.Exit(EXIT_INTERRUPTED if res.interrupted else EXIT_FAILED)
+            raise typer.Exit(signals.exit_code(signals.received()) if res.interrupted else EXIT_FAILED)
         typer.echo(f"summary: {summary}")
     if res.interrupted:
-        raise typer.Exit(EXIT_INTERRUPTED)
+        raise typer.Exit(signals.exit_code(signals.received()))
     raise typer.Exit(EXIT_OK if res.ok else EXIT_FAILED)
 
 
@@ -249,8 +270,36 @@ def postprocess(
 
 
 def main(argv: Optional[List[str]] = None) -> None:
-    """Console-script entry point (``debrisflow = debrisflow.cli:main``)."""
-    app(args=argv, prog_name="debrisflow")
+    """Console-script entry point (``debrisflow = debrisflow.cli:main``).
+
+    Ctrl-C, SIGTERM and SIGHUP are handled for the whole command
+    (debrisflow/signals.py): one that lands outside a run (in the start-up
+    or after the results are written) still ends the command with 128 + the
+    signal's number, not with a traceback."""
+    import signal
+
+    from debrisflow import signals
+
+    if hasattr(signal, "SIGXFSZ"):  # past a file-size limit (ulimit -f) a write fails (EFBIG) instead of killing us
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    code = EXIT_OK
+    try:
+        with signals.handling():
+            try:
+                app(args=argv, prog_name="debrisflow")
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_FAILED)
+    except KeyboardInterrupt:
+        _err(f"interrupted ({signals.describe(signals.received())})")
+        code = signals.exit_code(signals.received())
+    if signals.received() is not None and code < 128:  # Click's "Aborted!" (1), or a signal after the results
+        code = signals.exit_code(signals.received())
+    snapshots = sys.modules.get("debrisflow.io.snapshots")  # not imported by --help, init, ...
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if snapshots is not None and snapshots.BROKEN_FILES:  # HDF5 would crash closing a file whose write failed: end without that clean-up
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -47,6 +47,7 @@ from .numerics.energy_line import EnergyLine
 from .numerics.splitting import offsets, split, stretched
 from .numerics.surface import surface_speed, surface_terms, zero_non_finite
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
+from . import signals
 from .records import MonitorRow, RunStats, Snapshot, caused_by_ctrl_c
 from .setup import Setup
 
@@ -998,6 +999,7 @@ def _run(setup: Setup, observers) -> RunStats:
     ev = None
     try:
         while True:
+            signals.check()  # an interrupt whose exception was lost in a callback (debrisflow/signals.py)
             ev = eng.evaluate(eng.pos, eng.vel)
             if setup.split_enabled:
                 done = eng.split_stretched(ev)
@@ -1065,7 +1067,8 @@ def _run(setup: Setup, observers) -> RunStats:
             emit("on_progress", eng.t, setup.t_end, dt, eng.step, sum(eng.V[k].size for k in eng.names))
             clk.lap("output")
     except KeyboardInterrupt:
-        stats.status, stats.message = "interrupted", f"interrupted (Ctrl-C) at t = {eng.t:.6g} s"
+        signals.acknowledge()
+        stats.status, stats.message = "interrupted", f"interrupted ({signals.describe(signals.received())}) at t = {eng.t:.6g} s"
         _emit_last(eng, emit)
     except RunFailed as exc:
         stats.status, stats.message = "failed", str(exc)
@@ -1073,10 +1076,13 @@ def _run(setup: Setup, observers) -> RunStats:
     except LeftDTM as exc:
         stats.status, stats.message = "left_dtm", str(exc)
         _emit_last(eng, emit)
+    except OSError as exc:  # an observer cannot write (a full disk, a file-size limit): nothing more is written
+        stats.status, stats.message = "failed", exc.strerror or str(exc)
     except Exception as exc:
         if not caused_by_ctrl_c(exc):  # a Ctrl-C re-raised by Numba as a SystemError is still a Ctrl-C
             raise
-        stats.status, stats.message = "interrupted", f"interrupted (Ctrl-C) at t = {eng.t:.6g} s"
+        signals.acknowledge()
+        stats.status, stats.message = "interrupted", f"interrupted ({signals.describe(signals.received())}) at t = {eng.t:.6g} s"
         _emit_last(eng, emit)
     if eng.rasters is not None:
         eng.rasters.set_final(eng.grid_phases(), setup.deposit_speed)

@@ -151,7 +151,9 @@ def test_run_keyboard_interrupt(tmp_path, monkeypatch):
     path = write(tmp_path, BASE)
     result = invoke("run", path)
     assert result.exit_code == 130
-    assert f"interrupted: results marked incomplete in {path.parent / 'results'}" in result.stderr
+    out = path.parent / "results"
+    assert (f"interrupted (Ctrl-C): this run's results are marked incomplete in {out}/incomplete; "
+            f"the earlier complete results in {out}, if any, are untouched") in result.stderr
 
 
 def fake_postprocess(complete):

@@ -224,3 +224,204 @@ time: {end: 0.2}
     assert _run(one_d, out).ok
     assert not (out / "rasters").exists() and not list(out.glob("map_*.png"))
     assert (out / "profiles.png").is_file() and (out / "notes.txt").read_text() == "mine"
+
+
+# ------------------------------------------------------------------ signals
+def _start(case, out):
+    """The slide as a command that runs until it is stopped (no sleeping deposit, a day of flow time)."""
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-m", "debrisflow", "run", str(case), "--output", str(out),
+                             "--set", "time.end=86400", "--set", "time.snapshot_interval=0.05",
+                             "--set", "numerics.sleeping.enabled=false"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def _wait_for(path: Path, proc, timeout=120.0):
+    import time
+
+    deadline = time.monotonic() + timeout
+    while not path.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert path.exists(), proc.communicate()
+
+
+def _finish(proc, timeout=60):
+    import os
+    import signal
+    import subprocess
+
+    try:
+        return proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        pytest.fail(f"the run did not stop after the signal:\n{out}\n{err}")
+
+
+@pytest.mark.parametrize("signame, code, word", [("SIGTERM", 143, "SIGTERM"), ("SIGHUP", 129, "SIGHUP")])
+def test_sigterm_and_sighup_end_the_run_interrupted(tmp_path, signame, code, word):
+    """A batch scheduler's SIGTERM, a closed terminal's SIGHUP, sent to the
+    process mid-run: exit 128 + the signal, one line naming it, the partial
+    file marked interrupted with its last good snapshot, the earlier complete
+    results unchanged."""
+    import os
+    import signal
+    import time
+
+    case = _case(tmp_path)
+    out = tmp_path / "out"
+    assert _run(case, out).ok
+    before = _tree(out)
+    partial = out / run_dir.INCOMPLETE_DIR / "snapshots.partial.h5"
+    proc = _start(case, out)
+    _wait_for(partial, proc)
+    time.sleep(1.0)
+    os.kill(proc.pid, getattr(signal, signame))
+    stdout, stderr = _finish(proc)
+    assert proc.returncode == code, (stdout, stderr)
+    assert f"interrupted ({word})" in stderr and "Traceback" not in stderr, stderr
+    with h5py.File(partial, "r") as f:
+        assert f.attrs["status"] == "interrupted" and word in f.attrs["status_message"]
+        assert len([g for g in f["snapshots"].values() if "time" in g.attrs]) >= 1
+    assert _tree(out) == before
+
+
+def test_ctrl_c_is_never_lost(tmp_path):
+    """Ctrl-C (SIGINT to the process group) at several moments of a DTM run,
+    from its set-up to its time loop: every time the run ends interrupted
+    (exit 130, no traceback, nothing 'ignored'), the earlier results intact.
+    A KeyboardInterrupt lost in a weak-reference callback is raised by the
+    loop's next step (debrisflow/signals.py)."""
+    import os
+    import signal
+    import time
+
+    case = _case(tmp_path)
+    out = tmp_path / "out"
+    assert _run(case, out).ok
+    before = _tree(out)
+    partial = out / run_dir.INCOMPLETE_DIR / "snapshots.partial.h5"
+    for delay in (0.0, 0.13, 0.4, 0.9):
+        proc = _start(case, out)
+        _wait_for(partial, proc)
+        time.sleep(delay)
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = _finish(proc)
+        assert proc.returncode == 130, (delay, stdout, stderr)
+        assert "interrupted (Ctrl-C)" in stderr and "Traceback" not in stderr and "ignored" not in stderr, stderr
+        with h5py.File(partial, "r") as f:
+            assert f.attrs["status"] == "interrupted", delay
+        assert _tree(out) == before
+        partial.unlink()
+
+
+def test_an_interrupt_lost_in_a_callback_is_raised_at_the_next_step(tmp_path, monkeypatch):
+    """The handler's KeyboardInterrupt swallowed where Python cannot deliver
+    it (simulated: the signal recorded, no exception): the engine's loop
+    raises it at its next step and the run ends interrupted."""
+    from debrisflow import engine, signals
+
+    calls = {"n": 0}
+    real = engine.Engine.evaluate
+
+    def evaluate(self, pos, vel, **kw):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            signals._pending = signals._received = signals.signal.SIGTERM  # what the handler records
+        return real(self, pos, vel, **kw)
+
+    monkeypatch.setattr(engine.Engine, "evaluate", evaluate)
+    monkeypatch.setattr(signals, "_pending", None)  # restored after the test, as the next test expects
+    monkeypatch.setattr(signals, "_received", None)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        _run(_case(tmp_path), out)
+    with h5py.File(out / run_dir.INCOMPLETE_DIR / "snapshots.partial.h5", "r") as f:
+        assert f.attrs["status"] == "interrupted" and "SIGTERM" in f.attrs["status_message"]
+    assert signals._pending is None
+
+
+# ------------------------------------------------------------------ write errors
+def test_a_file_size_limit_ends_the_run_failed(tmp_path):
+    """``ulimit -f`` of 2 MB with snapshots every 0.05 s: the run stops
+    before the snapshot file would pass the limit, exit 1, one line naming the
+    file and the limit, the file marked failed and readable, the report of
+    its last good state written, the earlier results untouched."""
+    import resource
+    import subprocess
+    import sys
+
+    case = _case(tmp_path)
+    out = tmp_path / "out"
+    assert _run(case, out).ok
+    before = _tree(out)
+    limit = 2_000_000
+
+    def limited():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    proc = subprocess.run([sys.executable, "-m", "debrisflow", "run", str(case), "--output", str(out), "--quiet",
+                           "--set", "time.end=30", "--set", "time.snapshot_interval=0.01",
+                           "--set", "numerics.sleeping.enabled=false"],
+                          capture_output=True, text=True, preexec_fn=limited, timeout=300)
+    assert proc.returncode == 1, (proc.stdout, proc.stderr)
+    assert "file-size limit (ulimit -f)" in proc.stderr and "snapshots.partial.h5" in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
+    stage = out / run_dir.INCOMPLETE_DIR
+    with h5py.File(stage / "snapshots.partial.h5", "r") as f:
+        assert f.attrs["status"] == "failed" and "ulimit" in f.attrs["status_message"]
+    assert (stage / "snapshots.partial.h5").stat().st_size < limit
+    assert json.loads((stage / "report.json").read_text())["status"] == "failed"
+    assert _tree(out) == before
+
+
+def test_a_full_disk_ends_the_run_failed_with_its_rasters(tmp_path, monkeypatch):
+    """The filesystem filling up (5 MB free from the fourth snapshot on, less
+    than the writer keeps, 5.6 MB here): the run ends failed before a write can fail, naming the file and the space; the
+    rasters and report of its last good state are written (from the space
+    kept for them)."""
+    import shutil as _shutil
+
+    from debrisflow.io import snapshots
+
+    real = _shutil.disk_usage
+    calls = {"n": 0}
+
+    def filling(path):
+        usage = real(path)
+        calls["n"] += 1
+        if calls["n"] <= 3:
+            return usage
+        return usage._replace(free=5 << 20)
+
+    monkeypatch.setattr(snapshots.shutil, "disk_usage", filling)
+    out = tmp_path / "out"
+    res = _run(_case(tmp_path), out)
+    assert res.status == "failed", res.message
+    assert "no space left on its filesystem" in res.message and "snapshots.partial.h5" in res.message
+    stage = out / run_dir.INCOMPLETE_DIR
+    with h5py.File(stage / "snapshots.partial.h5", "r") as f:
+        assert f.attrs["status"] == "failed"
+        assert len([g for g in f["snapshots"].values() if "time" in g.attrs]) == 3
+    assert (stage / "rasters" / "max_flow_depth.tif").is_file()
+    assert json.loads((stage / "report.json").read_text())["terrain"] is not None
+
+
+def test_the_output_directory_deleted_while_running(tmp_path):
+    """``rm -r`` of the output directory mid-run: exit 1, one line saying the
+    file is gone, and nothing recreated in its place."""
+    import subprocess
+    import time
+
+    case = _case(tmp_path)
+    out = tmp_path / "out"
+    proc = _start(case, out)
+    _wait_for(out / run_dir.INCOMPLETE_DIR / "snapshots.partial.h5", proc)
+    time.sleep(0.5)
+    shutil.rmtree(out)
+    stdout, stderr = _finish(proc)
+    assert proc.returncode == 1, (stdout, stderr)
+    assert "it is gone (the output directory was deleted or moved" in stderr and "Traceback" not in stderr, stderr
+    assert not out.exists()

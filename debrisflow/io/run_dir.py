@@ -80,7 +80,7 @@ class RunDirectory:
 
         check_not_busy(self.stage / PARTIAL_FILE)
         note = None
-        if (self.stage / COMMIT_FILE).is_file() or (self.stage / SNAPSHOTS_FILE).is_file():
+        if (self.stage / COMMIT_FILE).is_file():
             note = f"finished moving the products of a complete run from {self.stage} (its commit was cut short)"
             self.commit()
         if self.stage.exists():

@@ -20,7 +20,12 @@ kill), which readers (:mod:`debrisflow.io.results`) report as incomplete.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
+import re
+import shutil
+import sys
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Dict, List, Optional
@@ -44,6 +49,82 @@ from debrisflow.records import PHASES, SNAPSHOT_FIELDS, MonitorRow, RunStats, Sn
 COMPRESS_ABOVE = 4096
 #: Monitor rows are flushed to the file at the latest after this many.
 MAX_BUFFERED_ROWS = 1000
+#: Bytes a snapshot takes in the file beyond its arrays' (groups, attributes), and the
+#: free space kept beyond the next write by default, so the file can always be closed
+#: with its status (HDF5 cannot close a file cleanly once a write has failed).
+SNAPSHOT_OVERHEAD = 64 * 1024
+DEFAULT_RESERVE = 1 << 20
+
+
+#: Snapshot files whose writing failed inside HDF5. HDF5 cannot close such a file (it
+#: may crash the process when it tries, at exit at the latest): the command line ends
+#: the process without that clean-up when this is not empty (debrisflow/cli.py).
+BROKEN_FILES: set = set()
+
+
+class OutputWriteError(OSError):
+    """The snapshot file cannot be written (no space, a file-size limit, the
+    directory gone, an I/O error); the message names the path and the cause."""
+
+
+def check_room(path: Path, need: int, reserve: int) -> None:
+    """Raise :class:`OutputWriteError` unless ``need`` more bytes can be written
+    to the file ``path`` while ``reserve`` bytes stay free on its filesystem and
+    within the process's file-size limit (``ulimit -f``)."""
+    if not path.exists():
+        raise OutputWriteError(errno.ENOENT, f"cannot write {path}: it is gone (the output directory was "
+                               "deleted or moved while the run was going)")
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:
+        free = None
+    if free is not None and free < need + reserve:
+        raise OutputWriteError(errno.ENOSPC, f"cannot write {path}: no space left on its filesystem: the next "
+                               f"write needs {_mb(need)} and {_mb(reserve)} are kept for closing the file and "
+                               f"writing the report and rasters, {_mb(free)} are free")
+    limit = _file_size_limit()
+    if limit is not None:  # per file: only the closing of this one needs keeping
+        size = path.stat().st_size
+        if size + need + DEFAULT_RESERVE > limit:
+            raise OutputWriteError(errno.EFBIG, f"cannot write {path}: the file-size limit (ulimit -f) of "
+                                   f"{_mb(limit)} would be exceeded: the file holds {_mb(size)}, the next write "
+                                   f"needs {_mb(need)}, {_mb(DEFAULT_RESERVE)} are kept for closing it")
+
+
+def _silence_hdf5_clean_up(filename: str) -> None:
+    """Drop the 'Exception ignored' reports of h5py objects of ``filename``
+    that cannot be released after a failed write (one per object, each a
+    traceback; the run's own message says what happened)."""
+    hook = sys.unraisablehook
+
+    def quiet(unraisable):
+        if not (isinstance(unraisable.exc_value, RuntimeError) and filename in str(unraisable.exc_value)):
+            hook(unraisable)
+    sys.unraisablehook = quiet
+
+
+def _cause(exc: BaseException) -> str:
+    """The system's words for a failed write: strerror, or the errno message HDF5 puts in its text."""
+    if isinstance(exc, OSError) and exc.errno and exc.strerror:
+        return exc.strerror
+    text = str(exc)
+    match = re.search(r"error message = '([^']+)'", text)
+    if match:
+        return match.group(1)
+    return f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
+
+
+def _file_size_limit() -> Optional[int]:
+    try:
+        import resource
+    except ImportError:  # not on POSIX
+        return None
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    return None if soft == resource.RLIM_INFINITY else int(soft)
+
+
+def _mb(n: float) -> str:
+    return f"{n / 1e6:.3g} MB"
 
 
 def now_iso() -> str:
@@ -78,9 +159,12 @@ class SnapshotWriter:
     normally without :meth:`finish` aborts with 'failed' too. The writer can be
     passed as an engine observer (:meth:`on_snapshot`, :meth:`on_monitor`)."""
 
-    def __init__(self, path: os.PathLike | str, root_attrs: Optional[dict] = None):
+    def __init__(self, path: os.PathLike | str, root_attrs: Optional[dict] = None,
+                 reserve: int = DEFAULT_RESERVE):
         self.path = Path(path)
         self.partial = partial_path(self.path)
+        self.reserve = int(reserve)
+        self._broken: Optional[str] = None  # why the file can no longer be written
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._rows: List[MonitorRow] = []
         self._rows_written = 0
@@ -150,18 +234,41 @@ class SnapshotWriter:
                 shapes = {k: a.shape for k, a in arrays.items()}
                 raise ValueError(f"phase {phase!r}: arrays differ in particle count: {shapes}")
             phases[phase] = arrays
-        group = self._snaps.create_group(f"{self._count:06d}")
-        group.attrs["time"] = float(snap.time)
-        for phase in (p for p in PHASES if p in phases):
-            pg = group.create_group(phase)
-            arrays = phases[phase]
-            pg.attrs["particles"] = next(iter(arrays.values())).shape[0] if arrays else 0
-            for name in list(SNAPSHOT_FIELDS) + sorted(set(arrays) - set(SNAPSHOT_FIELDS)):
-                if name in arrays:
-                    self._dataset(pg, name, arrays[name])
-        self._count += 1
-        self._flush_rows()
-        self._file.flush()
+        need = SNAPSHOT_OVERHEAD + sum(a.nbytes for arrays in phases.values() for a in arrays.values())
+        with self._writing(need):
+            group = self._snaps.create_group(f"{self._count:06d}")
+            for phase in (p for p in PHASES if p in phases):
+                pg = group.create_group(phase)
+                arrays = phases[phase]
+                pg.attrs["particles"] = next(iter(arrays.values())).shape[0] if arrays else 0
+                for name in list(SNAPSHOT_FIELDS) + sorted(set(arrays) - set(SNAPSHOT_FIELDS)):
+                    if name in arrays:
+                        self._dataset(pg, name, arrays[name])
+            group.attrs["time"] = float(snap.time)  # last: a group without it is one being written
+            self._count += 1
+            self._flush_rows()
+            self._file.flush()
+
+    @contextlib.contextmanager
+    def _writing(self, need: int):
+        """Check that ``need`` bytes fit (:func:`check_room`) before writing;
+        an error while writing marks the writer broken and becomes an
+        :class:`OutputWriteError` naming the file."""
+        if self._broken:
+            raise OutputWriteError(errno.EIO, self._broken)
+        check_room(self.partial, need, self.reserve)
+        try:
+            yield
+        except (OSError, RuntimeError) as exc:
+            self._broken = f"cannot write {self.partial}: {_cause(exc)}"
+            BROKEN_FILES.add(str(self.partial))
+            _silence_hdf5_clean_up(str(self.partial))
+            raise OutputWriteError(getattr(exc, "errno", None) or errno.EIO, self._broken) from exc
+
+    @property
+    def broken(self) -> Optional[str]:
+        """Why the file could not be written (None while it can): a failed write inside HDF5."""
+        return self._broken
 
     @staticmethod
     def _dataset(group: h5py.Group, name: str, data: np.ndarray) -> None:
@@ -179,8 +286,9 @@ class SnapshotWriter:
         self._check_open()
         self._rows.append(row)
         if len(self._rows) >= MAX_BUFFERED_ROWS:
-            self._flush_rows()
-            self._file.flush()
+            with self._writing(SNAPSHOT_OVERHEAD):
+                self._flush_rows()
+                self._file.flush()
 
     # Observer protocol (debrisflow.records.Observer)
     def on_snapshot(self, snap: Snapshot) -> None:
@@ -263,6 +371,9 @@ class SnapshotWriter:
             return self.partial
         stats = stats or RunStats(status="failed", message="aborted")
         status = stats.status if stats.status in FAILURE else "failed"
+        if self._broken:  # HDF5 cannot write or close a file after a failed write (it may crash): leave it
+            self._closed = True
+            return self.partial
         try:
             try:
                 self._flush_rows()
