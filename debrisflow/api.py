@@ -240,16 +240,26 @@ def run_case(loaded: LoadedCase, output: Optional[PathLike] = None, progress: bo
     marking the results of an interrupted run incomplete."""
     from debrisflow.setup import lower
 
-    case = loaded.case
-    out = _output_dir(loaded, output)
+    from debrisflow import resources
     from debrisflow.terrain import TerrainError
 
+    case = loaded.case
+    try:
+        large = resources.check(loaded)  # refuses what cannot fit, before anything is allocated
+    except TerrainError as exc:
+        raise CaseError(f"{loaded.path}: {exc}") from None
+    for w in large:
+        log.warning("%s: %s", loaded.path, w)
+    out = _output_dir(loaded, output)
     try:
         setup = lower(case, loaded.directory)
     except TerrainError as exc:  # a DTM or raster the case names cannot be used: one message
         raise CaseError(f"{loaded.path}: {exc}") from None
     for w in setup.warnings:
         log.warning("%s: %s", loaded.path, w)
+    if not any(p.n for p in setup.phases.values()):
+        raise CaseError(f"{loaded.path}: the release is empty: no region of initial gives a particle (every "
+                        "height is zero, or every raster cell is zero or NODATA); nothing to run")
     return _run(loaded, out, setup, progress)
 
 

@@ -327,11 +327,11 @@ def test_wall_with_a_zero_length_segment(tmp_path, points, closed, pair):
     load_case(write(tmp_path, WALL_2D, "ok.yaml"))  # the same wall without the repeat is valid
 
 
-@pytest.mark.parametrize("value", ["true", "false"])
+@pytest.mark.parametrize("value", ["true", "false", "1.0"])
 def test_dimension_is_not_a_boolean(tmp_path, value):
-    """YAML true / false are not the dimensions 1 / 0 (true used to run as 1D)."""
+    """YAML true / false are not the dimensions 1 / 0 (true used to run as 1D), nor is 1.0."""
     text = BASE.replace("dimension: 1\n", f"dimension: {value}\n")
     path = write(tmp_path, text)
     msg = error_of(path)
     assert f"line {line_of(text, 'dimension:')}" in msg
-    assert f"dimension = {value}" in msg and "must be the number 1 or 2" in msg
+    assert f"dimension = {value}" in msg and "must be the integer 1 or 2" in msg

@@ -15,6 +15,7 @@ import copy
 import os
 import hashlib
 import pathlib
+import re
 from dataclasses import dataclass
 from typing import Any, Iterable, Optional, Sequence, Union
 
@@ -65,6 +66,16 @@ class LoadedCase:
 
 
 # ----------------------------------------------------------------- YAML + lines
+#: The most values (mappings, lists and scalars, aliases expanded) a case file may
+#: hold. A real case has a few hundred; a "billion laughs" of nested aliases would
+#: take gigabytes to expand.
+MAX_VALUES = 100_000
+
+
+class _TooLarge(Exception):
+    pass
+
+
 class LineLoader(yaml.SafeLoader):
     """A SafeLoader that records the line (1-based) of every mapping key and
     list item, by path: ``loader.lines[("numerics", "cfl")] == 12``. Duplicate
@@ -75,12 +86,16 @@ class LineLoader(yaml.SafeLoader):
         super().__init__(stream)
         self.lines: dict[tuple, int] = {}
         self.duplicates: list[tuple[tuple, int, int]] = []
+        self.values = 0
 
     def construct_document(self, node):
         self._record(node, (), 0)
         return super().construct_document(node)
 
     def _record(self, node, path: tuple, depth: int) -> None:
+        self.values += 1
+        if self.values > MAX_VALUES:  # aliases expanding to more than any case holds
+            raise _TooLarge()
         if depth > 64:  # recursive aliases
             return
         if isinstance(node, yaml.MappingNode):
@@ -99,6 +114,11 @@ class LineLoader(yaml.SafeLoader):
             for i, item in enumerate(node.value):
                 self.lines[path + (i,)] = item.start_mark.line + 1
                 self._record(item, path + (i,), depth + 1)
+
+
+# YAML 1.1 (PyYAML) reads 1e-3 as text, wanting 1.0e-3: case files write numbers both ways
+LineLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789"))
 
 
 def _yaml_problem(exc: yaml.YAMLError, text: str) -> str:
@@ -120,13 +140,18 @@ def _yaml_problem(exc: yaml.YAMLError, text: str) -> str:
 
 def parse_yaml(text: str, source: str) -> tuple[Any, dict]:
     """(data, lines) of a YAML document; raises CaseError naming ``source``."""
-    loader = LineLoader(text)
+    loader = None
     try:
+        loader = LineLoader(text)
         data = loader.get_single_data()
     except yaml.YAMLError as exc:
         raise CaseError(f"YAML syntax error in {source}, {_yaml_problem(exc, text)}") from None
+    except _TooLarge:
+        raise CaseError(f"{source} expands to more than {MAX_VALUES:,} values (YAML anchors and aliases "
+                        "repeated within each other): a case file holds a few hundred; remove the aliases") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     if loader.duplicates:
         rows = [
             f"  - '{format_path(p)}' is given twice, on lines {a} and {b}"
@@ -134,6 +159,10 @@ def parse_yaml(text: str, source: str) -> tuple[Any, dict]:
         ]
         raise CaseError(f"Invalid case {source}: duplicate keys\n" + "\n".join(rows))
     return data, loader.lines
+
+
+#: The largest case file read (bytes); real ones are a few kB.
+MAX_CASE_BYTES = 1 << 20
 
 
 def _read(path: pathlib.Path) -> str:
@@ -144,11 +173,21 @@ def _read(path: pathlib.Path) -> str:
         hint = f" (YAML files in it: {', '.join(found)})" if found else ""
         raise CaseError(f"{path} is a directory, not a case file; give the YAML file{hint}")
     try:
-        return path.read_text(encoding="utf-8")
+        if path.stat().st_size > MAX_CASE_BYTES:
+            raise CaseError(f"case file {path} is {path.stat().st_size:,} bytes, more than a case file holds "
+                            f"(at most {MAX_CASE_BYTES:,}): is it a YAML case file?")
+        text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
-        raise CaseError(f"case file {path} is not UTF-8 text (byte {exc.start}): is it a YAML file?") from None
+        raise CaseError(f"case file {path} is not UTF-8 text (byte {exc.start}): is it a YAML file? "
+                        "Save it as UTF-8") from None
     except OSError as exc:
         raise CaseError(f"cannot read case file {path}: {exc.strerror or exc}") from None
+    nul = text.find("\x00")
+    if nul >= 0:
+        line = text.count("\n", 0, nul) + 1
+        raise CaseError(f"case file {path} holds a NUL byte (line {line}, character {nul}): it is not a text "
+                        "file, or it was damaged")
+    return text
 
 
 # -------------------------------------------------------------------- overrides
@@ -162,10 +201,17 @@ def parse_override(text: str) -> tuple[list[str], Any]:
             f"bad --set {text!r}: expected KEY=VALUE with a dotted KEY, "
             "e.g. --set time.end=2 or --set initial.0.height=3"
         )
+    loader = LineLoader(raw) if raw.strip() else None
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
+        value = loader.get_single_data() if loader is not None else None
     except yaml.YAMLError as exc:
         raise CaseError(f"bad --set {text}: the value is not valid YAML: {_yaml_problem(exc, raw)}") from None
+    except _TooLarge:
+        raise CaseError(f"bad --set {text[:80]}...: the value expands to more than {MAX_VALUES:,} values "
+                        "(YAML aliases)") from None
+    finally:
+        if loader is not None:
+            loader.dispose()
     return [p.strip() for p in parts], value
 
 

@@ -12,15 +12,23 @@ from __future__ import annotations
 import math
 from typing import Annotated, Dict, List, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, StrictBool, StrictInt, Tag, ValidationInfo, field_validator, model_validator
 
 G_DEFAULT = 9.81
+
+
+#: Sane bounds of a case's magnitudes: beyond them no debris flow is meant, and the
+#: arithmetic overflows (a gravity or a height of 1e308 gave a division by zero).
+MAX_GRAVITY = 100.0  # m/s^2: ten times the Earth's
+MAX_HEIGHT = 1000.0  # m: a flow depth; deeper water is a lake (surface_elevation)
+MAX_SPEED = 1000.0  # m/s: ten times any debris flow's
 
 
 class Strict(BaseModel):
     """Base: unknown keys are errors, assignment is validated, and NaN or
     infinite numbers are refused everywhere (a bound like gt=0 alone would
-    let +inf through)."""
+    let +inf through). Booleans and integers are strict (StrictBool,
+    StrictInt: 1 is not true, 2.0 is not 2); numbers given as text convert."""
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
@@ -84,7 +92,7 @@ class DtmBed(Strict):
         "at least two DTM cells, so that slope and curvature are the flow's, not the cells' noise. 0: the "
         "cells as they are (spline through them). Planes are unchanged by it. Default auto.",
     )
-    curvature: bool = Field(
+    curvature: StrictBool = Field(
         True, description="Add the centripetal term v.K.v to the bed-normal gravity (MODEL.md section 3). "
         "Default true."
     )
@@ -100,7 +108,7 @@ class DtmBed(Strict):
         100.0, gt=0.0, description="Large DTMs are read in a window around the mass, this far beyond it (m), "
         "grown when the flow comes within half of it of the window's edge. Default 100."
     )
-    full_read_cells: int = Field(
+    full_read_cells: StrictInt = Field(
         4_000_000, ge=0, description="Read the whole DTM when it has at most this many cells (-), else "
         "windows. Default 4,000,000."
     )
@@ -260,7 +268,7 @@ class GrowthRateErosion(Strict):
     bed_porosity: float = Field(
         0.4, ge=0.0, le=1.0, description="Porosity of the erodible bed (-): its fluid share. Default 0.4."
     )
-    reproject: bool = Field(False, description="Reproject the depth raster if in another CRS. Default false.")
+    reproject: StrictBool = Field(False, description="Reproject the depth raster if in another CRS. Default false.")
 
     @model_validator(mode="after")
     def _depth(self):
@@ -329,7 +337,7 @@ class RasterRegion(Strict):
     h_s: Optional[str] = Field(None, description="Solid height raster (m), with `h_w`.")
     h_w: Optional[str] = Field(None, description="Fluid height raster (m), with `h_s`.")
     porosity_file: Optional[str] = Field(None, description="Porosity raster (-, 0..1), instead of the region's `porosity` number.")
-    reproject: bool = Field(False, description="Reproject rasters in another CRS onto the DTM. Default false (an error).")
+    reproject: StrictBool = Field(False, description="Reproject rasters in another CRS onto the DTM. Default false (an error).")
 
     @model_validator(mode="after")
     def _files(self):
@@ -368,14 +376,14 @@ class Region(Strict):
 
     region: Shape = Field(description="Where the mass is: interval (1D), rectangle/polygon/disk (2D), "
                           "raster/polygons files (DTM bed).")
-    height: Optional[float] = Field(None, ge=0.0, description="Total flow depth h (m), with `porosity`. A "
+    height: Optional[float] = Field(None, ge=0.0, le=MAX_HEIGHT, description="Total flow depth h (m), with `porosity`. A "
                                     "`polygons` region may give `porosity` alone: each feature's thickness "
                                     "attribute is then its h.")
     porosity: Optional[float] = Field(
         None, ge=0.0, le=1.0, description="Porosity n = h_w / h (-), 0..1, with `height`."
     )
-    h_s: Optional[float] = Field(None, ge=0.0, description="Solid height h_s (m), with `h_w`.")
-    h_w: Optional[float] = Field(None, ge=0.0, description="Fluid height h_w (m), with `h_s`.")
+    h_s: Optional[float] = Field(None, ge=0.0, le=MAX_HEIGHT, description="Solid height h_s (m), with `h_w`.")
+    h_w: Optional[float] = Field(None, ge=0.0, le=MAX_HEIGHT, description="Fluid height h_w (m), with `h_s`.")
     velocity: Optional[List[float]] = Field(
         None, description="Initial velocity of both phases, one component per dimension (m/s). Default 0."
     )
@@ -385,6 +393,14 @@ class Region(Strict):
     fluid_velocity: Optional[List[float]] = Field(
         None, description="Initial velocity of the fluid only, overriding `velocity` (m/s). Default: `velocity`."
     )
+
+    @field_validator("velocity", "solid_velocity", "fluid_velocity")
+    @classmethod
+    def _sane_speed(cls, v):
+        if v is not None and any(abs(c) > MAX_SPEED for c in v):
+            raise ValueError(f"each component must be at most {MAX_SPEED:g} m/s in size, got {v}")
+        return v
+
     profile: Literal["uniform", "paraboloid"] = Field(
         "uniform",
         description="Height profile: uniform, or paraboloid h (1 - r^2/R^2) over a disk (r from the centre, "
@@ -460,7 +476,7 @@ class PointWall(Strict):
 class PolylineWall(Strict):
     type: Literal["polyline"] = Field(description="2D reflecting wall along a polyline (a segment is 2 points).")
     points: List[List[float]] = Field(min_length=2, description="[[x, y], ...] (m), at least 2. Required.")
-    closed: bool = Field(False, description="Join the last point to the first. Default false.")
+    closed: StrictBool = Field(False, description="Join the last point to the first. Default false.")
 
     @model_validator(mode="after")
     def _pairs(self):
@@ -490,7 +506,16 @@ class NoViscosity(Strict):
     type: Literal["none"] = Field(description="No shock capturing (wiggles at shocks).")
 
 
-Viscosity = Annotated[Union[MonaghanViscosity, NoViscosity], Field(discriminator="type")]
+def _viscosity_type(value) -> str:
+    """The viscosity's ``type``; monaghan, the documented default, when it is not given (``--set
+    numerics.viscosity.alpha=1``)."""
+    if isinstance(value, dict):
+        return value.get("type", "monaghan")
+    return getattr(value, "type", "monaghan")
+
+
+Viscosity = Annotated[Union[Annotated[MonaghanViscosity, Tag("monaghan")], Annotated[NoViscosity, Tag("none")]],
+                      Discriminator(_viscosity_type)]
 
 
 #: smoothing ratio eta by (kernel, dimension): in 2D fewer neighbours than these
@@ -519,7 +544,7 @@ DEFAULT_INTEGRATOR = "rk4"
 class Splitting(Strict):
     """Particle splitting where a 2D flow stretches its particles (a thin front)."""
 
-    enabled: bool = Field(
+    enabled: StrictBool = Field(
         True,
         description="Split in two the leading particles the flow stretches along its velocity "
         "(numerics/splitting.py): with particles of fixed mass a thin front is too coarse to reach as far as "
@@ -556,7 +581,7 @@ class Splitting(Strict):
 class Sleeping(Strict):
     """Deposited particles whose neighbourhood is at rest are skipped (asleep)."""
 
-    enabled: bool = Field(
+    enabled: StrictBool = Field(
         True,
         description="Put to sleep the particles that have been exactly at rest (a Coulomb deposit) for "
         "`after_steps` steps, held by friction with a 10 % reserve, with no particle in motion within two "
@@ -564,7 +589,7 @@ class Sleeping(Strict):
         "for their neighbours' sums. A particle moving within reach wakes them. The same answer as without "
         "to 1e-3 of the particle spacing (tests/test_sleeping.py, benchmarks/results/sleeping.md). Default true.",
     )
-    after_steps: int = Field(
+    after_steps: StrictInt = Field(
         10, ge=1, le=100_000, description="Steps at rest before a particle may sleep (-). Default 10."
     )
 
@@ -593,7 +618,7 @@ class Numerics(Strict):
         description="Cap on l as a multiple of its initial value (-): at a thin front l = eta (V/h)^(1/d) "
         "grows as the particles spread; a low cap starves the front of neighbours and makes it lag. Default 100.",
     )
-    grad_h: bool = Field(True, description="Apply the grad-h (variable smoothing length) correction. Default true.")
+    grad_h: StrictBool = Field(True, description="Apply the grad-h (variable smoothing length) correction. Default true.")
     integrator: Literal["euler", "ssprk2", "ssprk3", "rk4"] = Field(
         DEFAULT_INTEGRATOR,
         description="Explicit scheme for the hyperbolic part: euler | ssprk2 | ssprk3 | rk4 (the paper's). "
@@ -653,10 +678,10 @@ class Numerics(Strict):
         description="Skip the deposit at rest: particles at rest in a neighbourhood at rest sleep until "
         "something moves near them.",
     )
-    calibrate_volumes: bool = Field(
+    calibrate_volumes: StrictBool = Field(
         True, description="Scale initial volumes so the summed height equals the intended one on the lattice. Default true."
     )
-    threads: int = Field(
+    threads: StrictInt = Field(
         0, ge=0, description="Numba threads; 0 = automatic (one below 500 particles in 2D and 4,000 in 1D, else all cores). Default 0."
     )
 
@@ -724,7 +749,7 @@ class Time(Strict):
     stop: Optional[StopCriterion] = Field(
         None, description="Stop criterion for a flow at rest. Default: none (run to `end`)."
     )
-    max_steps: int = Field(10_000_000, gt=0, description="Safety cap on the number of steps (-). Default 1e7.")
+    max_steps: StrictInt = Field(10_000_000, gt=0, description="Safety cap on the number of steps (-). Default 1e7.")
 
     @model_validator(mode="after")
     def _times(self):
@@ -740,8 +765,8 @@ class Output(Strict):
     directory: str = Field(
         "results", description="Output directory, relative to the case file (path). Default 'results'."
     )
-    snapshots: bool = Field(True, description="Write snapshots.h5. Default true.")
-    plots: bool = Field(True, description="Draw the PNG plots at the end of `run`. Default true.")
+    snapshots: StrictBool = Field(True, description="Write snapshots.h5. Default true.")
+    plots: StrictBool = Field(True, description="Draw the PNG plots at the end of `run`. Default true.")
     front_threshold: float = Field(
         0.01, gt=0.0, description="A front is where a phase's height falls below this (m). Default 0.01."
     )
@@ -751,7 +776,7 @@ class Output(Strict):
     monitor_interval: Optional[float] = Field(
         None, gt=0.0, description="Interval of the front/energy time series (s). Default: end / 200."
     )
-    rasters: bool = Field(
+    rasters: StrictBool = Field(
         True, description="On a DTM bed, write the GeoTIFFs of rasters/ (maximum depth, velocity and "
         "pressure, arrival time, release and deposit thickness, erosion). Default true."
     )
@@ -774,10 +799,12 @@ class Case(Strict):
     @field_validator("dimension", mode="before")
     @classmethod
     def _dimension_is_a_number(cls, v):
-        if isinstance(v, bool):  # YAML true / false would pass as 1 / 0
-            raise ValueError(f"dimension must be the number 1 or 2, got {v!r}")
+        if isinstance(v, bool) or isinstance(v, float):  # YAML true / false, 2.0 would pass as 1 / 0, 2
+            raise ValueError(f"dimension must be the integer 1 or 2, got {v!r}")
         return v
-    gravity: float = Field(G_DEFAULT, gt=0.0, description="Gravity g (m/s^2). Default 9.81.")
+
+    gravity: float = Field(G_DEFAULT, gt=0.0, le=MAX_GRAVITY,
+                           description=f"Gravity g (m/s^2), at most {MAX_GRAVITY:g}. Default 9.81.")
     bed: Bed = Field(default_factory=HorizontalBed, description="horizontal | inclined_plane | dtm. Default horizontal.")
     phases: Phases = Field(description="solid and/or fluid. Required.")
     drag: Drag = Field(default_factory=NoDrag, description="none | darcy | anderson. Default none.")
