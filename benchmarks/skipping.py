@@ -147,4 +147,7 @@ def main():
 
 
 if __name__ == "__main__":
+    from debrisflow import process
+
+    process.tune()  # the settings of `debrisflow run` (debrisflow/process.py)
     main()

@@ -162,4 +162,7 @@ def write(out):
 
 
 if __name__ == "__main__":
+    from debrisflow import process
+
+    process.tune()  # the settings of `debrisflow run` (debrisflow/process.py)
     main()

@@ -11,7 +11,7 @@ Coulomb friction) at about 250 to 4,000 particles per phase, to t = 0.3 s.
 Each run is a whole ``verification.runner.run_dict`` (lowering, engine loop,
 output callbacks in memory), median of ``repeats`` after a warm-up, in one
 process with numba's pool of two threads, waiting passively as debrisflow sets
-it (OMP_WAIT_POLICY, debrisflow/__init__.py). Writes
+it (OMP_WAIT_POLICY, debrisflow/process.py). Writes
 benchmarks/results/threads.{json,md}. The machine is shared (2 cores): read
 the ratios, measured side by side.
 """
@@ -89,4 +89,7 @@ def main():
 
 
 if __name__ == "__main__":
+    from debrisflow import process
+
+    process.tune()  # the settings of `debrisflow run` (debrisflow/process.py)
     main()

@@ -260,32 +260,69 @@ def run_case(loaded: LoadedCase, output: Optional[PathLike] = None, progress: bo
     if not any(p.n for p in setup.phases.values()):
         raise CaseError(f"{loaded.path}: the release is empty: no region of initial gives a particle (every "
                         "height is zero, or every raster cell is zero or NODATA); nothing to run")
-    return _run(loaded, out, setup, progress)
+    return _run(loaded, out, setup, progress, large + list(setup.warnings))
 
 
-def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunResult:
+def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool, warnings=()) -> RunResult:
     """run_case after lowering: the writer's whole life, then the reports, all
-    in the staging folder; its products replace the earlier run's only once
-    all of them are written (debrisflow/io/run_dir.py)."""
+    in the staging folder, with every message in its run.log; its products
+    replace the earlier run's only once all of them are written
+    (debrisflow/io/run_dir.py). ``warnings``: those given before, for run.log."""
+    from debrisflow import logs
+    from debrisflow.io.run_dir import RUN_LOG, RunDirectory, new_run_id
+    from debrisflow.io.snapshots import OutputBusyError
+
+    rundir = RunDirectory(out)
+    try:
+        note = rundir.prepare()
+    except OutputBusyError as exc:
+        raise CaseError(str(exc)) from None
+    except OSError as exc:
+        raise CaseError(f"cannot write in {rundir.stage}: {exc.strerror or exc}") from None
+    run_id = new_run_id()
+    run_log = logs.run_log(rundir.stage / RUN_LOG)  # moved up with the other products
+    try:
+        run_log.__enter__()
+    except OSError as exc:
+        raise CaseError(f"cannot write {rundir.stage / RUN_LOG}: {exc.strerror or exc}") from None
+    try:
+        log.info("run %s of %s (case hash %s) into %s", run_id, loaded.path, loaded.case_hash, out)
+        for w in warnings:
+            log.info("warning: %s", w)
+        if note:
+            log.warning("%s", note)
+        result = _run_staged(loaded, rundir, run_id, setup, progress)
+        log.info("status: %s%s", result.status, f" ({result.message})" if result.message else "")
+    except KeyboardInterrupt as exc:
+        log.info("status: interrupted (%s)", exc)
+        raise
+    finally:
+        run_log.__exit__(None, None, None)
+    return result
+
+
+def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) -> RunResult:
+    """The run inside its prepared staging folder (see _run)."""
     from debrisflow import engine
     from debrisflow.io import SnapshotWriter
-    from debrisflow.io.run_dir import RunDirectory, new_run_id
     from debrisflow.io.snapshots import OutputBusyError, OutputWriteError
+    from debrisflow.logs import ProgressLog
     from debrisflow.progress import ProgressDisplay
 
     case = loaded.case
-    rundir = RunDirectory(out)
-    attrs = root_attributes(loaded, engine.choose_threads(setup))
-    attrs["run_id"] = new_run_id()
+    out = rundir.out
+    threads = engine.choose_threads(setup)
+    attrs = root_attributes(loaded, threads)
+    attrs["run_id"] = run_id
     try:
-        note = rundir.prepare()
-        if note:
-            log.warning("%s", note)
         writer = SnapshotWriter(rundir.snapshots, attrs, reserve=_reserve_bytes(setup))
     except OutputBusyError as exc:
         raise CaseError(str(exc)) from None
     except OSError as exc:
         raise CaseError(f"cannot write in {rundir.stage}: {exc.strerror or exc}") from None
+    log.info("%s particles (%s), %d thread(s), to t = %g s",
+             f"{sum(p.n for p in setup.phases.values()):,}", ", ".join(f"{p.n:,} {k}" for k, p in setup.phases.items()),
+             threads, setup.t_end)
 
     sink = writer if case.output.snapshots else _EndpointSnapshots(writer)
     label = case.title or loaded.path.stem
@@ -293,7 +330,7 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool) -> RunRes
     try:
         try:
             with ProgressDisplay(enabled=progress, label=label) as display:
-                stats = engine.run(setup, observers=[sink, display])
+                stats = engine.run(setup, observers=[sink, display, ProgressLog(label)])
         except Exception as exc:  # noqa: BLE001 - a bug or a breakdown: mark the file, report it
             crashed = True
             if caused_by_ctrl_c(exc):  # outside the engine's loop (its set-up): the user's Ctrl-C
@@ -449,7 +486,7 @@ def postprocess(output_dir: PathLike) -> PostResult:
             "directory of a `debrisflow run` (its output.directory, or --output)?"
         ) from None
     except OSError as exc:
-        raise CaseError(f"cannot read the results in {out}: {exc}") from None
+        raise CaseError(str(exc)) from None
     folder = results.path.parent
     if has_rasters(folder):
         try:
@@ -458,12 +495,16 @@ def postprocess(output_dir: PathLike) -> PostResult:
             raise CaseError(f"{results.path}: {exc}") from None
         except (OSError, ValueError) as exc:
             raise CaseError(f"cannot read the rasters beside {results.path}: {exc}") from None
-    report = build_report(results)
-    report_paths = write_reports(report, folder)
-    plot_paths = draw_plots(results, folder)
-    if results.path.name == SNAPSHOTS_FILE:
-        from debrisflow.io.xdmf import write_xdmf
+    from debrisflow.io.xdmf import write_xdmf
 
-        write_xdmf(results.path)
+    try:
+        report = build_report(results)
+        plot_paths = draw_plots(results, folder)
+        if results.path.name == SNAPSHOTS_FILE:
+            write_xdmf(results.path)
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:  # h5py on damaged bytes, above all
+        raise CaseError(f"{results.path}: postprocessing failed ({type(exc).__name__}: {exc}); the file is "
+                        "probably damaged. No report was written") from None
+    report_paths = write_reports(report, folder)
     return PostResult(complete=bool(results.complete), report_paths=list(report_paths),
                       plot_paths=list(plot_paths), message=results.describe_status(), report=report)

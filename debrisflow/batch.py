@@ -226,10 +226,14 @@ _STARTED = None  # in a worker: the queue on which it says which case it starts
 
 
 def _worker_init(stop, started) -> None:
-    """A worker ignores Ctrl-C while it waits for a case (the parent stops the batch)."""
+    """A worker ignores Ctrl-C while it waits for a case (the parent stops the batch) and tunes its
+    process as the command line does (debrisflow/process.py)."""
+    from debrisflow import process
+
     global _STOP, _STARTED
     _STOP, _STARTED = stop, started
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    process.tune()
 
 
 def _worker_run(index: int, item: Item) -> dict:

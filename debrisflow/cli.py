@@ -46,6 +46,13 @@ def _err(message: str) -> None:
         pass
 
 
+def _isatty(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
+
+
 def _interrupted_exit(where) -> "typer.Exit":
     """The message and exit code (128 + signal) of a run ended by Ctrl-C, SIGTERM or SIGHUP."""
     from debrisflow import signals
@@ -102,10 +109,26 @@ def run(
         None, "--summary", metavar="FILE.csv", help="Write a table of every case (status, times, runout, "
         "travel angle, deposit, maxima) as CSV.",
     ),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar, no progress lines."),
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Show the run's messages (as --log-level info)."),
+    log_level: Optional[str] = typer.Option(
+        None, "--log-level", metavar="LEVEL", help="Messages shown on standard error: debug, info, warning "
+        "(the default) or error. Every run also writes its messages from info up to <output>/run.log.",
+    ),
 ) -> None:
-    """Run a case (or several) and write its results, report and plots."""
+    """Run a case (or several) and write its results, report and plots.
+
+    On a terminal a progress bar is drawn; when standard error is not a
+    terminal (a batch job's log, CI) a plain progress line is printed every
+    30 s instead."""
+    from debrisflow import logs
     from debrisflow.config.loader import CaseError
+
+    level = (log_level or ("info" if verbose else "warning")).lower()
+    if level not in logs.LEVELS:
+        _err(f"--log-level {log_level!r}: allowed: {', '.join(logs.LEVELS)}")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    logs.configure(level, progress_lines=not quiet and not _isatty(sys.stderr))
 
     overrides = list(set_ or [])
     if len(cases) > 1 or summary is not None:
@@ -252,8 +275,11 @@ def postprocess(
         from debrisflow import api
 
         result = api.postprocess(output_dir)
-    except (CaseError, FileNotFoundError) as exc:
+    except FileNotFoundError as exc:
         _err(f"no results in {output_dir}: {exc}")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    except CaseError as exc:  # damaged files, another run's rasters: the message names the file
+        _err(str(exc))
         raise typer.Exit(EXIT_BAD_INPUT)
 
     for label, paths in (("report", getattr(result, "report_paths", ())),
@@ -278,8 +304,12 @@ def main(argv: Optional[List[str]] = None) -> None:
     signal's number, not with a traceback."""
     import signal
 
-    from debrisflow import signals
+    from debrisflow import process, signals
 
+    process.tune()  # passive OpenMP waits, glibc keeping freed memory: before Numba starts
+    from debrisflow import logs
+
+    logs.configure("warning")  # `run` may choose more
     if hasattr(signal, "SIGXFSZ"):  # past a file-size limit (ulimit -f) a write fails (EFBIG) instead of killing us
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     code = EXIT_OK

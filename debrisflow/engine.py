@@ -27,7 +27,6 @@ particles stretched at thin fronts are split between steps (numerics/splitting.p
 
 from __future__ import annotations
 
-import ctypes
 import math
 import time as _time
 from dataclasses import dataclass
@@ -137,40 +136,10 @@ class Geometry:
     z: Optional[np.ndarray] = None
 
 
-HEAP_ARRAYS_UP_TO = 1 << 30  # bytes: glibc serves arrays up to this from its heap (keep_freed_memory)
-HEAP_KEEP_UP_TO = 1 << 31  # bytes of free heap top kept before glibc returns memory to the system
-
-
-def keep_freed_memory() -> bool:
-    """Have glibc's malloc serve large arrays from its heap and keep freed
-    memory for reuse, instead of mapping fresh pages for every array above
-    its threshold (at most 32 MB by default) and unmapping them when freed.
-    Each step allocates arrays of tens to hundreds of MB (the neighbour
-    lists, the packed rows of the sums), and fresh pages are zeroed by the
-    kernel on first touch, one fault at a time. Measured at 100,000
-    particles per phase on two threads (benchmarks/throughput.py's
-    disordered dam break, 2026-12-16): 8 % of a step with two phases (0.857
-    -> 0.788 s) and 3 % with one (0.207 -> 0.201 s; the list scan keeps its
-    own buffer, neighbours.ScanBuffer). The price: freed memory stays with
-    the process, and the heap's holes raise the peak by 11 % with two
-    phases (4.2 -> 4.65 kB per particle) and 17 % with one (3.0 -> 3.5 kB);
-    memory is returned to the system only above HEAP_KEEP_UP_TO of free
-    heap top. Process-wide and idempotent; returns False
-    (and does nothing) where the C library is not glibc."""
-    try:
-        libc = ctypes.CDLL(None)
-        mallopt = libc.mallopt
-    except (OSError, AttributeError, TypeError):  # no C library by that name, or not glibc's
-        return False
-    m_trim_threshold, m_mmap_threshold = -1, -3  # glibc's malloc.h
-    return bool(mallopt(m_mmap_threshold, HEAP_ARRAYS_UP_TO)) and bool(mallopt(m_trim_threshold, HEAP_KEEP_UP_TO))
-
-
 class Engine:
     """Holds the particle state of one run and advances it."""
 
     def __init__(self, setup: Setup):
-        keep_freed_memory()
         self.s = setup
         self.names = list(setup.phases)
         self.rho = {k: p.density for k, p in setup.phases.items()}

@@ -18,7 +18,7 @@ from typing import List, Optional
 
 #: Peak memory per particle (bytes, all phases counted), measured at 100,000
 #: particles per phase on two threads: 4.65 kB with two phases, 3.5 kB with
-#: one (engine.keep_freed_memory); rounded up.
+#: one (process.keep_freed_memory); rounded up.
 BYTES_PER_PARTICLE = 5000
 #: Memory per snapshot time before the run (the list of times, bytes).
 BYTES_PER_SNAPSHOT_TIME = 100

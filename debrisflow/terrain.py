@@ -225,6 +225,44 @@ def slope_cos(zx, zy):
 
 
 # ------------------------------------------------------------------ reading
+def open_raster(path, field: str):
+    """Open the raster ``path`` (the case field ``field`` names it) with
+    rasterio, or raise :class:`TerrainError` naming both: no such file, not a
+    raster, or no georeferencing at all (no geotransform: a truncated or
+    damaged GeoTIFF loses it, a plain image never had one). Reading its cells
+    later may still fail for a truncated file: see :func:`read_failure`."""
+    import warnings
+
+    import rasterio
+    from rasterio.errors import NotGeoreferencedWarning, RasterioError
+
+    path = Path(path)
+    if not path.is_file():
+        raise TerrainError(f"{path}: {field}: no such file")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", NotGeoreferencedWarning)
+            src = rasterio.open(path)
+    except NotGeoreferencedWarning:
+        raise TerrainError(f"{path}: {field}: the raster has no georeferencing (no geotransform): the file is "
+                           "truncated or damaged, or it is not a GeoTIFF/ESRI grid of the terrain") from None
+    except RasterioError as exc:
+        raise TerrainError(f"{path}: {field}: not a raster rasterio can read ({exc})") from None
+    try:  # the last row: a file cut short loses its last cells (and often its CRS)
+        from rasterio.windows import Window
+
+        src.read(1, window=Window(0, src.height - 1, src.width, 1))
+    except RasterioError as exc:
+        src.close()
+        raise read_failure(path, field, exc) from None
+    return src
+
+
+def read_failure(path, field: str, exc: BaseException) -> TerrainError:
+    """The error for cells of ``path`` that cannot be read (a truncated or damaged file)."""
+    return TerrainError(f"{path}: {field}: cannot read its cells: the file is truncated or damaged ({exc})")
+
+
 def load_dtm(path, window=None, crs=None) -> Terrain:
     """Read a DTM (any raster rasterio reads: GeoTIFF, ESRI ASCII grid, ...).
 
@@ -234,16 +272,10 @@ def load_dtm(path, window=None, crs=None) -> Terrain:
     raster has a CRS that differs from it. Raises :class:`TerrainError` for a
     missing file, no CRS at all, a CRS that is not projected in metres,
     non-square or rotated cells."""
-    import rasterio
-    from rasterio.errors import RasterioIOError
+    from rasterio.errors import RasterioError
 
     path = Path(path)
-    if not path.is_file():
-        raise TerrainError(f"{path}: bed.file: no such file")
-    try:
-        src = rasterio.open(path)
-    except RasterioIOError as exc:
-        raise TerrainError(f"{path}: bed.file: not a raster rasterio can read ({exc})") from None
+    src = open_raster(path, "bed.file")
     with src:
         what = "bed.file CRS" if src.crs is not None else "bed.crs"
         crs = _dtm_crs(path, src.crs, crs)
@@ -262,7 +294,16 @@ def load_dtm(path, window=None, crs=None) -> Terrain:
         if not math.isclose(t.a, -t.e, rel_tol=1e-6):
             raise TerrainError(f"{path}: bed.file cells are {t.a} x {-t.e} m; square cells are required "
                                "(resample the raster, e.g. with gdalwarp -tr)")
-        z = src.read(1, window=window, masked=True).astype(np.float64).filled(np.nan)
+        try:
+            z = src.read(1, window=window, masked=True).astype(np.float64).filled(np.nan)
+        except RasterioError as exc:
+            raise read_failure(path, "bed.file", exc) from None
+        inf = np.isinf(z)
+        if inf.any():  # a damaged DTM, or infinity used for NODATA: name it, do not compute with it
+            i, j = np.argwhere(inf)[0]
+            raise TerrainError(f"{path}: bed.file: {int(inf.sum())} cells are infinite (the first at row {i}, "
+                               f"column {j}); elevations must be finite or NODATA (set those cells to the "
+                               "raster's NODATA value)")
         tw = src.window_transform(window) if window is not None else t
         wkt = crs.to_wkt()
     dx = float(tw.a)

@@ -28,7 +28,7 @@ from typing import List, Tuple
 import numpy as np
 
 from .config import schema as S
-from .terrain import Terrain, TerrainError, TerrainWindow
+from .terrain import Terrain, TerrainError, TerrainWindow, open_raster
 
 
 def open_terrain(bed: S.DtmBed, base_dir: Path) -> TerrainWindow:
@@ -84,17 +84,13 @@ def region_bbox(reg: S.Region, i: int, base_dir: Path) -> Tuple[float, float, fl
                               thickness_attribute=s.thickness_attribute)
         x0, y0, x1, y1 = shapely.total_bounds([p.geometry for p in polys])
         return x0, x1, y0, y1
-    import rasterio
-
     boxes = []
     for name in ("thickness", "h_s", "h_w"):
         f = getattr(s, name)
         if f is None:
             continue
         path = _resolve(base_dir, f)
-        if not path.is_file():
-            raise TerrainError(f"{path}: initial[{i}].region.{name}: no such file")
-        with rasterio.open(path) as src:
+        with open_raster(path, f"initial[{i}].region.{name}") as src:
             b = src.bounds
         boxes.append((b.left, b.right, b.bottom, b.top))
     b = np.array(boxes)

@@ -190,3 +190,24 @@ def test_postprocess_refuses_an_hdf5_file_that_is_not_ours(tmp_path):
     assert result.exit_code == 2, result.stderr
     assert str(tmp_path / "snapshots.h5") in result.stderr and "not debrisflow results" in result.stderr
     assert not (tmp_path / "report.json").exists() and not (tmp_path / "report.md").exists()
+
+
+def test_importing_the_library_leaves_the_process_alone():
+    """A notebook importing debrisflow (and running the engine's set-up) keeps
+    its environment; the command line tunes its own process
+    (debrisflow/process.py)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    code = ("import os, debrisflow, debrisflow.api, debrisflow.engine, debrisflow.batch; "
+            "print(os.environ.get('OMP_WAIT_POLICY'))")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "None"
+    code = ("import os; from debrisflow import process; process.tune(); print(os.environ.get('OMP_WAIT_POLICY'))")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "PASSIVE"
+    out = subprocess.run([sys.executable, "-c", code], env={**env, "OMP_WAIT_POLICY": "ACTIVE"},
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "ACTIVE"  # the user's choice wins

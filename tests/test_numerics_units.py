@@ -611,11 +611,11 @@ def test_max_distance_equals_numpy():
 
 
 def test_large_arrays_reuse_freed_memory():
-    """engine.keep_freed_memory: with glibc, an array above its default
+    """process.keep_freed_memory: with glibc, an array above its default
     mapping threshold (here 64 MB) freed and allocated again comes back from
     the heap with its old content, not as fresh pages the kernel must zero
     (3 to 8 % of a step at 100,000 particles per phase)."""
-    from debrisflow.engine import keep_freed_memory
+    from debrisflow.process import keep_freed_memory
     if not keep_freed_memory():
         pytest.skip("not glibc: malloc's thresholds are not set")
     n = 8 << 20  # 64 MB of float64

@@ -425,3 +425,27 @@ def test_the_output_directory_deleted_while_running(tmp_path):
     assert proc.returncode == 1, (stdout, stderr)
     assert "it is gone (the output directory was deleted or moved" in stderr and "Traceback" not in stderr, stderr
     assert not out.exists()
+
+
+# ------------------------------------------------------------------ runs nobody watches
+def test_progress_lines_and_run_log_when_nobody_watches(tmp_path, monkeypatch):
+    """Standard error not a terminal (a batch job's log): plain progress lines
+    at intervals (0.02 s here instead of 30 s), and run.log in the output
+    directory with the run id, the particles and the status."""
+    from typer.testing import CliRunner
+
+    from debrisflow import logs
+
+    monkeypatch.setattr(logs, "PROGRESS_INTERVAL", 0.02)
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["run", str(_case(tmp_path)), "--output", str(out), "--set", "time.end=60",
+                                      "--set", "numerics.sleeping.enabled=false"])
+    assert result.exit_code == 0, result.output
+    lines = [line for line in result.output.splitlines() if line.startswith("isolation slide: t = ")]
+    assert len(lines) >= 2, result.output
+    assert re.search(r"t = [\d.]+ of 60 s \(\d+ %\), step \d+, \d+ particles, dt [\d.e+-]+ s, [\d.]+ s elapsed", lines[0])
+    log = (out / "run.log").read_text()
+    rid = _h5_run_id(out / "snapshots.h5")
+    assert f"run {rid} of " in log and "100 particles (100 solid)" in log and "INFO status: complete" in log
+    quiet = CliRunner().invoke(app, ["run", str(_case(tmp_path)), "--output", str(out), "--quiet"])
+    assert "isolation slide: t = " not in quiet.output

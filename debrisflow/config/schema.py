@@ -781,7 +781,8 @@ class Output(Strict):
         "pressure, arrival time, release and deposit thickness, erosion). Default true."
     )
     observed_travel_angle_deg: Optional[float] = Field(
-        None, description="An observed travel angle (deg) printed in the report beside the computed one."
+        None, gt=0.0, lt=90.0,
+        description="An observed travel angle (deg), 0..90, printed in the report beside the computed one."
     )
     runout_direction: Optional[List[float]] = Field(
         None,

@@ -38,6 +38,7 @@ geometries, in :mod:`debrisflow.io.vectors`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import re
 from pathlib import Path
@@ -45,13 +46,25 @@ from typing import List, Tuple
 
 import numpy as np
 
-from debrisflow.terrain import LOCAL_CRS, Terrain, TerrainError
+from debrisflow.terrain import LOCAL_CRS, Terrain, TerrainError, open_raster, read_failure
 
 KINDS = ("thickness", "porosity", "depth")
 _TOL = 1e-6  # grid coincidence, in cells
 
 
 # ------------------------------------------------------------------ small helpers
+@contextlib.contextmanager
+def _cells_readable(path: Path, field: str):
+    """Reading a raster's cells: a rasterio read error (a truncated file) becomes a TerrainError."""
+    from rasterio.errors import RasterioError
+
+    try:
+        yield
+    except RasterioError as exc:
+        raise read_failure(path, field, exc) from None
+
+
+
 def dtm_bounds(grid: Terrain) -> Tuple[float, float, float, float]:
     """(left, bottom, right, top) of the DTM's cells (m)."""
     ny, nx = grid.shape
@@ -113,21 +126,14 @@ def read_on_grid(path, grid: Terrain, field: str, *, reproject: bool = False,
     resampling), ``depth`` (erodible depth >= 0, NODATA and outside 0, bilinear)
     or ``porosity`` (0..1, NODATA and outside NaN, bilinear). See the module
     docstring for the CRS and grid rules. Raises TerrainError."""
-    import rasterio
-    from rasterio.errors import RasterioIOError
     from rasterio.warp import transform_bounds
 
     if kind not in KINDS:
         raise TerrainError(f"{path}: {field}: kind '{kind}' unknown; allowed: {', '.join(KINDS)}")
     path = Path(path)
-    if not path.is_file():
-        raise TerrainError(f"{path}: {field}: no such file")
-    try:
-        src = rasterio.open(path)
-    except RasterioIOError as exc:
-        raise TerrainError(f"{path}: {field}: not a raster rasterio can read ({exc})") from None
+    src = open_raster(path, field)
     warnings: List[str] = []
-    with src:
+    with src, _cells_readable(path, field):
         dst_crs = _grid_crs(grid)
         src_crs = src.crs
         if src_crs is None and dst_crs is None:
@@ -179,11 +185,14 @@ def _on_cells(t, dt) -> bool:
     return abs(col - round(col)) < _TOL and abs(row - round(row)) < _TOL
 
 
-def _read_checked(src, window, kind, path, field) -> Tuple[np.ndarray, np.ndarray]:
-    """Band 1 (float64) and its valid mask, with the value checks of ``kind``."""
+def _read_checked(src, window, kind, path, field, warnings) -> Tuple[np.ndarray, np.ndarray]:
+    """Band 1 (float64) and its valid mask, with the value checks of ``kind``
+    (and, for a thickness, a warning for the holes in the release)."""
     band = src.read(1, window=window, masked=True).astype(np.float64)  # integer rasters too
     vals = np.asarray(band.filled(np.nan))
     valid = ~np.ma.getmaskarray(band) & ~np.isnan(vals)
+    if kind == "thickness":
+        _warn_holes(vals, valid, abs(src.transform.a * src.transform.e), path, field, warnings)
     v = vals[valid]
     if np.isinf(v).any():
         raise TerrainError(f"{path}: {field}: {int(np.isinf(v).sum())} cells are infinite; "
@@ -202,6 +211,26 @@ def _read_checked(src, window, kind, path, field) -> Tuple[np.ndarray, np.ndarra
     return vals, valid
 
 
+def _warn_holes(vals, valid, cell_area, path, field, warnings) -> None:
+    """Cells without a value (NaN or NODATA) enclosed by the release's positive
+    cells are holes in it, taken as 0: say how many and about how much volume
+    they leave out (at the release's mean thickness around them)."""
+    from scipy import ndimage
+
+    pos = valid & (np.nan_to_num(vals, nan=0.0) > 0.0)
+    if not pos.any() or valid.all():
+        return
+    hole = ndimage.binary_fill_holes(pos) & ~valid
+    n = int(hole.sum())
+    if n == 0:
+        return
+    rim = ndimage.binary_dilation(hole) & pos
+    mean = float(vals[rim].mean())
+    warnings.append(f"{path}: {field}: {n} cells without a value (NaN or NODATA) lie inside the release; they "
+                    f"are taken as 0 m, leaving out about {n * cell_area * mean:.4g} m3 at the thickness around "
+                    f"them ({mean:.3g} m). Fill them if they are part of the release")
+
+
 def _fill(kind):
     return np.nan if kind == "porosity" else 0.0
 
@@ -214,7 +243,7 @@ def _copy_aligned(src, grid, row_off, col_off, kind, path, field, warnings):
     r0, r1 = max(0, row_off), min(src.height, row_off + ny)
     c0, c1 = max(0, col_off), min(src.width, col_off + nx)
     out = np.full((ny, nx), _fill(kind))
-    vals, valid = _read_checked(src, Window(c0, r0, c1 - c0, r1 - r0), kind, path, field)
+    vals, valid = _read_checked(src, Window(c0, r0, c1 - c0, r1 - r0), kind, path, field, warnings)
     out[r0 - row_off:r1 - row_off, c0 - col_off:c1 - col_off] = np.where(valid, vals, _fill(kind))
     covered = (r1 - r0) * (c1 - c0)
     if covered < ny * nx:
@@ -228,7 +257,7 @@ def _resample(src, grid, src_crs, dst_crs, kind, path, field, warnings, reprojec
     from affine import Affine
     from rasterio.warp import Resampling, reproject, transform_bounds
 
-    vals, valid = _read_checked(src, None, kind, path, field)
+    vals, valid = _read_checked(src, None, kind, path, field, warnings)
     t = src.transform
     b = transform_bounds(src_crs, dst_crs, *src.bounds) if reprojected else tuple(src.bounds)
     src_dx = math.sqrt(((b[2] - b[0]) / src.width) * ((b[3] - b[1]) / src.height))  # in DTM units

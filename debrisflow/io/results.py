@@ -34,11 +34,20 @@ def _py(value):
     """Plain Python form of an HDF5 attribute value."""
     if isinstance(value, bytes):
         return value.decode("utf-8", "replace")
+    if isinstance(value, str):  # h5py keeps undecodable (damaged) bytes as surrogates
+        return value.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
     if isinstance(value, np.ndarray):
         return [_py(v) for v in value.tolist()]
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+def _hdf5_reason(exc: BaseException) -> str:
+    """The useful part of an h5py error: 'Unable to synchronously open file (truncated file: ...)' -> the parenthesis."""
+    text = str(exc)
+    start, end = text.find("("), text.rfind(")")
+    return text[start + 1:end] if 0 <= start < end else text
 
 
 def _open(path: Path) -> h5py.File:
@@ -64,20 +73,18 @@ class SnapshotReader:
         self.path = Path(path)
         self.superseded = superseded
         self._series: Optional[dict] = None
-        with _open(self.path) as f:
-            self.attrs: Dict[str, object] = {k: _py(v) for k, v in f.attrs.items()}
-            snaps = f.get("snapshots")
-            if "status" not in self.attrs and "format_version" not in self.attrs:
-                raise OSError(f"{self.path} is an HDF5 file but not debrisflow results: it has neither a "
-                              "'status' nor a 'format_version' attribute (docs/output_format.md)")
-            # a group without 'time' is one a running writer is creating right now
-            names = sorted(snaps.keys()) if snaps is not None else []
-            self._names: List[str] = [n for n in names if "time" in snaps[n].attrs]
-            self.times = np.array([float(snaps[n].attrs["time"]) for n in self._names], dtype=float)
-            present = set()
-            for n in self._names:
-                present.update(snaps[n].keys())
-        self.phases: List[str] = [p for p in PHASES if p in present]
+        try:
+            f = _open(self.path)
+        except OSError as exc:
+            raise OSError(f"{self.path} cannot be read as HDF5 ({_hdf5_reason(exc)}): the file is damaged or "
+                          "truncated, or it is not a results file") from None
+        try:
+            with f:
+                self._read_layout(f)
+        except OSError:
+            raise
+        except (KeyError, RuntimeError, ValueError, TypeError) as exc:  # damaged metadata inside the file
+            raise OSError(f"{self.path} is damaged: its layout cannot be read ({type(exc).__name__}: {exc})") from None
         version = self.attrs.get("format_version")
         if isinstance(version, int) and version > FORMAT_VERSION:
             warnings.warn(
@@ -85,6 +92,22 @@ class SnapshotReader:
                 f"({FORMAT_VERSION}); some content may be ignored",
                 stacklevel=2,
             )
+
+    def _read_layout(self, f) -> None:
+        """Root attributes, the complete snapshot groups and the phases present."""
+        self.attrs: Dict[str, object] = {k: _py(v) for k, v in f.attrs.items()}
+        snaps = f.get("snapshots")
+        if "status" not in self.attrs and "format_version" not in self.attrs:
+            raise OSError(f"{self.path} is an HDF5 file but not debrisflow results: it has neither a "
+                          "'status' nor a 'format_version' attribute (docs/output_format.md)")
+        # a group without 'time' is one a running writer is creating right now
+        names = sorted(snaps.keys()) if snaps is not None else []
+        self._names: List[str] = [n for n in names if "time" in snaps[n].attrs]
+        self.times = np.array([float(snaps[n].attrs["time"]) for n in self._names], dtype=float)
+        present = set()
+        for n in self._names:
+            present.update(snaps[n].keys())
+        self.phases: List[str] = [p for p in PHASES if p in present]
 
     # ------------------------------------------------------------ status
     @property

@@ -273,8 +273,8 @@ class SnapshotWriter:
     @staticmethod
     def _dataset(group: h5py.Group, name: str, data: np.ndarray) -> None:
         opts = {}
-        if data.size > COMPRESS_ABOVE:
-            opts = dict(chunks=True, compression="gzip", compression_opts=1, shuffle=True)
+        if data.size > COMPRESS_ABOVE:  # with a checksum per chunk: damage is found when read, not used
+            opts = dict(chunks=True, compression="gzip", compression_opts=1, shuffle=True, fletcher32=True)
         ds = group.create_dataset(name, data=data, **opts)
         unit, meaning = SNAPSHOT_FIELDS.get(name) or EXTRA_SNAPSHOT_FIELDS.get(name, ("", ""))
         ds.attrs["units"] = unit
