@@ -179,7 +179,7 @@ def _seed_polygons(reg: S.Region, i: int, t: Terrain, dx: float, base_dir: Path,
                         f"not the region's height {const:g} m (which applies where the attribute is null); give "
                         "'porosity' alone to take every thickness from the file")
     x0, y0, x1, y1 = shapely.total_bounds([p.geometry for p in polys])
-    pts, area = _lattice_box(x0, x1, y0, y1, dx)
+    pts, area = _lattice_box(x0, x1, y0, y1, dx, _corner(t))
     h = np.zeros(len(pts))
     for p, hk in zip(polys, th):
         h[inside(p.geometry, pts[:, 0], pts[:, 1])] = hk
@@ -210,13 +210,23 @@ def _in_bounds(window: TerrainWindow, p) -> bool:
     return b[0] <= p[0] <= b[1] and b[2] <= p[1] <= b[3]
 
 
-def _lattice_box(x0, x1, y0, y1, dx):
-    """Lattice of spacing dx aligned to multiples of dx, covering the box."""
+def _lattice_box(x0, x1, y0, y1, dx, origin=(0.0, 0.0)):
+    """Lattice of spacing dx covering the box, its cells' edges at ``origin`` +
+    multiples of dx. With the DTM's cell corner as the origin, a case moved
+    with its rasters to other map coordinates (a local grid, UTM) gets the same
+    particles relative to its cells: the seeding does not depend on where the
+    coordinates' zero is."""
     from .setup import _lattice_2d
 
-    a, b = math.floor(x0 / dx) * dx, math.ceil(x1 / dx) * dx
-    c, d = math.floor(y0 / dx) * dx, math.ceil(y1 / dx) * dx
+    ox, oy = origin
+    a, b = ox + math.floor((x0 - ox) / dx) * dx, ox + math.ceil((x1 - ox) / dx) * dx
+    c, d = oy + math.floor((y0 - oy) / dx) * dx, oy + math.ceil((y1 - oy) / dx) * dx
     return _lattice_2d(a, max(b, a + dx), c, max(d, c + dx), dx)
+
+
+def _corner(t: Terrain):
+    """The north-west corner of the DTM window's cell (0, 0) (m): the seeding lattice's origin."""
+    return t.x0 - 0.5 * t.dx, t.y0 + 0.5 * t.dx
 
 
 def _seed_raster(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_dir: Path, warnings):
@@ -252,7 +262,7 @@ def _seed_raster(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_d
     xc, yc = t.cell_centres()
     half = 0.5 * t.dx
     pts, area = _lattice_box(xc[cols].min() - half, xc[cols].max() + half,
-                             yc[rows].min() - half, yc[rows].max() + half, dx)
+                             yc[rows].min() - half, yc[rows].max() + half, dx, _corner(t))
     jj = np.clip(np.floor((pts[:, 0] - (t.x0 - half)) / t.dx).astype(int), 0, t.shape[1] - 1)
     ii = np.clip(np.floor(((t.y0 + half) - pts[:, 1]) / t.dx).astype(int), 0, t.shape[0] - 1)
     H_s, H_w = grids[0][ii, jj], grids[1][ii, jj]
@@ -263,6 +273,16 @@ def _seed_raster(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_d
     pts, area, H_s, H_w = pts[keep], area[keep], H_s[keep], H_w[keep]
     cell = t.dx * t.dx
     exact = (float(grids[0].sum() * cell), float(grids[1].sum() * cell))
+    # the volumes are scaled to the raster's (setup.lower): move the particles so that their centre of
+    # mass is the raster's too (a shift of a fraction of a spacing: the lattice samples the cells unevenly)
+    mass = H_s * area + H_w * area
+    w = total.ravel()
+    xg, yg = np.meshgrid(xc, yc)
+    want = np.array([w @ xg.ravel(), w @ yg.ravel()]) / w.sum()
+    have = mass @ pts / mass.sum()
+    shift = want - have
+    if np.all(np.abs(shift) < 0.5 * dx):
+        pts = pts + shift
     return pts, area, H_s, H_w, exact
 
 

@@ -1,0 +1,72 @@
+"""Seeding a raster release does not depend on the coordinates' origin (issue 13).
+
+A paraboloid release (the Thacker bowl's initial mass: h = h0 (1 - r^2/R^2),
+R = 5 m, h0 = 1 m) on a raster of 0.4 m cells, seeded at particle spacing
+0.55 m (not a multiple of the cells) on a flat DTM of 1 m cells: once in local
+coordinates, once moved with its rasters to UTM-like coordinates
+(500000, 5000000). The particles, relative to the DTM, are the same to 1e-6 m,
+and in both the released volume equals the raster's to 1e-10 (relative) and
+its centre of mass the raster's to 1e-3 of a spacing. (The lattice used to
+sit at absolute multiples of the spacing: 6.1 mm off at a 1.27 cm spacing in
+UTM coordinates.)
+"""
+
+import numpy as np
+import pytest
+import rasterio
+from rasterio.transform import from_origin
+
+from debrisflow.api import load_case
+from debrisflow.setup import lower
+from debrisflow.terrain import LOCAL_CRS, generated, write_geotiff
+
+SPACING = 0.55
+R, H0, CELL = 5.0, 1.0, 0.4
+
+
+def _case(folder, ox, oy):
+    folder.mkdir()
+    write_geotiff(folder / "flat.tif", generated(lambda X, Y: 0.0 * X, (ox - 15.0, ox + 15.0),
+                                                 (oy - 15.0, oy + 15.0), 1.0))
+    n = int(2 * 7.0 / CELL)
+    left, top = ox - 7.0 + 0.13, oy + 7.0 - 0.07  # not on the DTM's cell edges either
+    xc = left + CELL * (np.arange(n) + 0.5)
+    yc = top - CELL * (np.arange(n) + 0.5)
+    X, Y = np.meshgrid(xc - ox, yc - oy)
+    h = np.clip(H0 * (1.0 - (X**2 + Y**2) / R**2), 0.0, None)
+    with rasterio.open(folder / "release.tif", "w", driver="GTiff", width=n, height=n, count=1, dtype="float64",
+                       crs=LOCAL_CRS, transform=from_origin(left, top, CELL, CELL)) as dst:
+        dst.write(h, 1)
+    (folder / "case.yaml").write_text(f"""dimension: 2
+bed: {{type: dtm, file: flat.tif, curvature: false}}
+phases:
+  solid: {{density: 2000}}
+initial:
+  - region: {{shape: raster, thickness: release.tif}}
+    porosity: 0.0
+numerics: {{particle_spacing: {SPACING}}}
+time: {{end: 1.0}}
+""")
+    volume = float(h.sum()) * CELL**2
+    com = np.array([(h * (X + ox)).sum(), (h * (Y + oy)).sum()]) / h.sum()
+    return folder / "case.yaml", volume, com
+
+
+@pytest.mark.parametrize("offset", [(0.0, 0.0), (500000.0, 5000000.0)])
+def test_released_volume_and_centre_of_mass_match_the_raster(tmp_path, offset):
+    path, volume, com = _case(tmp_path / "case", *offset)
+    loaded = load_case(path)
+    solid = lower(loaded.case, loaded.directory).phases["solid"]
+    V = solid.V
+    assert V.sum() == pytest.approx(volume, rel=1e-10)
+    released = V @ solid.pos[:, :2] / V.sum()
+    assert np.abs(released - com).max() < 1e-3 * SPACING
+
+
+def test_the_same_particles_wherever_the_origin(tmp_path):
+    local, _, _ = _case(tmp_path / "local", 0.0, 0.0)
+    utm, _, _ = _case(tmp_path / "utm", 500000.0, 5000000.0)
+    a = [lower(c.case, c.directory).phases["solid"] for c in (load_case(local), load_case(utm))]
+    assert a[0].n == a[1].n > 200
+    assert np.abs(a[1].pos[:, :2] - np.array([500000.0, 5000000.0]) - a[0].pos[:, :2]).max() < 1e-6
+    assert np.allclose(a[0].V, a[1].V, rtol=1e-9)
