@@ -314,6 +314,8 @@ def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) 
     threads = engine.choose_threads(setup)
     attrs = root_attributes(loaded, threads)
     attrs["run_id"] = run_id
+    if setup.release_top is not None:  # R: the origin of the fronts and travel distances on a DTM
+        attrs["release_top"] = [float(c) for c in setup.release_top]
     try:
         writer = SnapshotWriter(rundir.snapshots, attrs, reserve=_reserve_bytes(setup))
     except OutputBusyError as exc:

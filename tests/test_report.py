@@ -141,7 +141,7 @@ def test_reports_are_written_and_parse(tmp_path):
     assert data["phases"]["solid"]["runout_m"] == 6.0 and data["complete"] is True
     md = (tmp_path / "report.md").read_text()
     assert md.startswith("# Debris-flow run report: fake dam break")
-    assert "| **Runout** (final - initial front) | m | 6 | 5 |" in md
+    assert "| **Runout** | m | 6 | 5 |" in md
     assert "INCOMPLETE" not in md
     assert not list(tmp_path.glob("*.tmp")) and not list(tmp_path.glob(".*"))
 

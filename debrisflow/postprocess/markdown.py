@@ -129,6 +129,11 @@ def _phase_tables(phases, names, vol_u, mass_u, cfg) -> List[str]:
 
     header = ["Quantity", "Unit"] + names
     lines = ["## Fronts and runout", ""]
+    measured = next((r.get("fronts_measured") for r in phases.values() if r.get("fronts_measured")), None)
+    if measured:
+        runout = ("the final front" if measured.startswith("horizontal distance")
+                  else "final front - initial front")
+        lines += [f"Fronts, rears and extents: {measured}; runout: {runout}.", ""]
     lines += _table(
         header,
         [
@@ -137,7 +142,7 @@ def _phase_tables(phases, names, vol_u, mass_u, cfg) -> List[str]:
             row("Final rear", "m", lambda r: r["rear_m"]),
             row("Final front", "m", lambda r: r["front_m"]),
             row("Final extent (front - rear)", "m", lambda r: r["extent_m"]),
-            row("**Runout** (final - initial front)", "m", lambda r: r["runout_m"]),
+            row("**Runout**", "m", lambda r: r["runout_m"]),
             row("Maximum speed", "m/s", lambda r: r["max_speed_m_s"]),
             row("  at time", "s", lambda r: r["max_speed_time_s"]),
             row("Particles (initial / final)", "-", lambda r: f"{r['particles_initial']} / {r['particles_final']}"),

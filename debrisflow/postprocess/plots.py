@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from debrisflow.io import atomic
-from debrisflow.postprocess.report import case_settings, front_series
+from debrisflow.postprocess.report import case_settings, front_definition, front_series
 
 PHASE_COLOURS = {"solid": "tab:brown", "fluid": "tab:blue"}
 #: With more snapshots than this the times go on a colour bar, not a legend.
@@ -167,8 +167,10 @@ def _front(results, cfg, snaps, out: Path) -> Optional[Path]:
     if not drawn:
         return None
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel(f"front position along {direction_label(cfg['runout_direction'])} (m)")
-    ax.set_title(f"Front (height contour {cfg['front_threshold_m']:g} m) against time")
+    ax.set_ylabel("front: distance from R (m)" if cfg.get("runout_origin") is not None
+                  else f"front position along {direction_label(cfg['runout_direction'])} (m)")
+    ax.set_title(f"Front (height contour {cfg['front_threshold_m']:g} m) against time", fontsize="medium")
+    ax.text(0.01, 0.01, front_definition(cfg), transform=ax.transAxes, fontsize="x-small", va="bottom")
     ax.grid(alpha=0.3)
     ax.legend()
     return _save(fig, out / "front.png", png_metadata(results))

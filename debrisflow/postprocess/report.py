@@ -55,12 +55,35 @@ def case_settings(results) -> dict:
     direction = dg.runout_direction(
         dim, out.get("runout_direction"), bed.get("type", "horizontal"), float(bed.get("direction_deg", 0.0))
     )
+    top = results.attrs.get("release_top")
     return {
         "dimension": int(dim),
         "front_threshold_m": float(out.get("front_threshold", 0.01)),
         "deposit_speed_m_s": float(out.get("deposit_speed", 0.01)),
         "runout_direction": [float(c) for c in direction],
+        # on a DTM fronts are horizontal distances from the highest release point R, as the engine's monitor
+        # measures them (engine.Engine.monitor); None: along runout_direction
+        "runout_origin": ([float(c) for c in top[:2]] if bed.get("type") == "dtm" and top is not None else None),
     }
+
+
+def phase_fronts(f: dict, cfg: dict):
+    """(rear, front) of one phase's snapshot fields (m): along the runout
+    direction, or on a DTM the smallest and largest horizontal distance from
+    the highest release point R of the particles at least the front
+    threshold deep (the definition of the monitor's fronts)."""
+    thr = cfg["front_threshold_m"]
+    origin = cfg.get("runout_origin")
+    if origin is None:
+        return dg.fronts(f["position"], f["height"], f["volume"], np.array(cfg["runout_direction"]), thr)
+    if f["volume"].size == 0:
+        return float("nan"), float("nan")
+    pos = np.asarray(f["position"], dtype=float).reshape(f["volume"].size, -1)
+    wet = np.asarray(f["height"]) >= thr
+    if not wet.any():
+        return float("nan"), float("nan")
+    dist = np.hypot(pos[wet, 0] - origin[0], pos[wet, 1] - origin[1])
+    return float(dist.min()), float(dist.max())
 
 
 def front_series(results, phase, direction=None, threshold=None, snapshots=None) -> dict:
@@ -68,10 +91,11 @@ def front_series(results, phase, direction=None, threshold=None, snapshots=None)
     'data': [[t (s), front (m) or None], ...]}, from /timeseries when it holds a
     front for the phase, else computed on every snapshot. ``direction`` and
     ``threshold`` (m) default to the case's :func:`case_settings`."""
-    if direction is None or threshold is None:
-        cfg = case_settings(results)
-        direction = cfg["runout_direction"] if direction is None else direction
-        threshold = cfg["front_threshold_m"] if threshold is None else threshold
+    cfg = dict(case_settings(results))
+    if direction is not None:
+        cfg["runout_direction"] = list(direction)
+    if threshold is not None:
+        cfg["front_threshold_m"] = float(threshold)
     if snapshots is None:
         def snapshots():
             return (results.snapshot(i) for i in range(len(results)))
@@ -82,7 +106,7 @@ def front_series(results, phase, direction=None, threshold=None, snapshots=None)
     data = []
     for snap in snapshots():
         f = snap.phases.get(phase)
-        front = dg.fronts(f["position"], f["height"], f["volume"], direction, threshold)[1] if f else None
+        front = phase_fronts(f, cfg)[1] if f else None
         data.append([snap.time, _num(front)])
     return {"source": "snapshots", "data": data}
 
@@ -104,7 +128,7 @@ def _max_speed(results, phase, snapshots) -> dict:
 
 
 def _phase_report(results, phase, first, last, cfg, snapshots, warnings) -> dict:
-    direction, thr = np.array(cfg["runout_direction"]), cfg["front_threshold_m"]
+    direction, thr = cfg["runout_direction"], cfg["front_threshold_m"]
     f0 = first.phases.get(phase)
     f1 = last.phases.get(phase)
     rho = results.density(phase)
@@ -112,7 +136,7 @@ def _phase_report(results, phase, first, last, cfg, snapshots, warnings) -> dict
     def fr(f):
         if f is None:
             return None, None
-        rear, front = dg.fronts(f["position"], f["height"], f["volume"], direction, thr)
+        rear, front = phase_fronts(f, cfg)
         return _num(rear), _num(front)
 
     rear0, front0 = fr(f0)
@@ -128,7 +152,8 @@ def _phase_report(results, phase, first, last, cfg, snapshots, warnings) -> dict
         "rear_m": rear1,
         "front_m": front1,
         "extent_m": _diff(front1, rear1),
-        "runout_m": _diff(front1, front0),
+        # on a DTM the runout is the terrain section's: from R to the farthest point (here: the final front)
+        "runout_m": front1 if cfg.get("runout_origin") is not None else _diff(front1, front0),
         "volume_initial": vol0,
         "volume_final": vol1,
     }
@@ -140,8 +165,7 @@ def _phase_report(results, phase, first, last, cfg, snapshots, warnings) -> dict
         speed = np.sqrt(np.sum(np.asarray(f1["velocity"]).reshape(f1["volume"].size, -1) ** 2, axis=1))
         mask = (speed < cfg["deposit_speed_m_s"]) & (f1["height"] >= thr)
         if np.any(mask):
-            pos = np.asarray(f1["position"])[mask]
-            d_rear, d_front = dg.fronts(pos, f1["height"][mask], f1["volume"][mask], direction, thr)
+            d_rear, d_front = phase_fronts({k: np.asarray(v)[mask] for k, v in f1.items()}, cfg)
             dep = {
                 "particles": int(mask.sum()),
                 "rear_m": _num(d_rear),
@@ -163,7 +187,18 @@ def _phase_report(results, phase, first, last, cfg, snapshots, warnings) -> dict
         if rel is not None and abs(rel) > MASS_LOSS_WARNING:
             warnings.append(f"{phase}: {100 * rel:.3g} % of the mass was lost (particles removed)")
     rep["front_vs_time"] = front_series(results, phase, direction, thr, snapshots)
+    rep["fronts_measured"] = front_definition(cfg)
     return rep
+
+
+def front_definition(cfg: dict) -> str:
+    """What the fronts, rears and runouts of a report or plot are, in words."""
+    if cfg.get("runout_origin") is not None:
+        x, y = cfg["runout_origin"]
+        return f"horizontal distance from the highest release point R (x = {x:.2f}, y = {y:.2f} m)"
+    u = cfg["runout_direction"]
+    return "position along " + ("+x" if len(u) == 1 and u[0] > 0 else "-x" if len(u) == 1 else
+                                "(" + ", ".join(f"{c:.3g}" for c in u) + ")")
 
 
 def build_report(results, *, observed_travel_angle_deg: Optional[float] = None) -> dict:

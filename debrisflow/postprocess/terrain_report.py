@@ -203,7 +203,12 @@ def centre_of_mass_path(snapshots_path: os.PathLike | str) -> np.ndarray:
     return np.array(out, dtype=float).reshape(-1, 2)
 
 
-def _runout(r: Dict[str, Raster], thr: float, com: np.ndarray, observed) -> dict:
+def _runout(r: Dict[str, Raster], thr: float, com: np.ndarray, observed, top=None) -> dict:
+    """Travel from the highest release point R to the farthest deposit cell.
+    ``top``: the run's R (x, y, z) (root attribute release_top: the highest
+    released particle, the origin of the monitor's fronts), else the highest
+    cell of release_thickness.tif (the particles' splat, wider by a smoothing
+    length)."""
     elev, rel, dep = r["elevation"], r.get("release_thickness"), r.get("deposit_thickness")
     out = {"release_point": None, "deposit_point": None, "horizontal_m": None, "drop_m": None,
            "travel_angle_deg": None, "observed_travel_angle_deg": _num(observed), "travel_angle_difference_deg": None,
@@ -215,9 +220,12 @@ def _runout(r: Dict[str, Raster], thr: float, com: np.ndarray, observed) -> dict
         return out
     ir, jr = np.unravel_index(int(np.argmax(z_rel)), z_rel.shape)
     out["release_point"] = _point(elev, elev, ir, jr)
+    xr, yr = elev.centre(ir, jr)
+    if top is not None:
+        xr, yr = float(top[0]), float(top[1])
+        out["release_point"] = {"x_m": xr, "y_m": yr, "z_m": float(top[2])}
     if dep is None or not np.any(np.nan_to_num(dep.values, nan=-np.inf) >= thr):
         return out
-    xr, yr = elev.centre(ir, jr)
     xc, yc = elev.centres()
     dist = np.hypot(xc[None, :] - xr, yc[:, None] - yr)
     dist = np.where(np.nan_to_num(dep.values, nan=-np.inf) >= thr, dist, -1.0)
@@ -231,7 +239,7 @@ def _runout(r: Dict[str, Raster], thr: float, com: np.ndarray, observed) -> dict
         out["travel_angle_deg"] = math.degrees(math.atan2(z0 - z1, L)) if L > 0 else None
     if out["travel_angle_deg"] is not None and out["observed_travel_angle_deg"] is not None:
         out["travel_angle_difference_deg"] = out["travel_angle_deg"] - out["observed_travel_angle_deg"]
-    pts = np.vstack([[elev.centre(ir, jr)], com, [elev.centre(idp, jdp)]])
+    pts = np.vstack([[(xr, yr)], com, [elev.centre(idp, jdp)]])
     out["along_path_m"], out["along_path_horizontal_m"] = path_length(pts, elev)
     out["path_points"] = int(pts.shape[0])
     out["path_source"] = "snapshots" if com.shape[0] else "straight"
@@ -275,7 +283,8 @@ def terrain_summary(results_dir: os.PathLike | str, threshold: float, *, observe
         "crs": elev.crs,
         "cell_size_m": elev.dx,
         "rasters": sorted(r),
-        "runout": _runout(r, thr, com, observed_travel_angle_deg),
+        "runout": _runout(r, thr, com, observed_travel_angle_deg,
+                          results.attrs.get("release_top") if results is not None else None),
         "release": {"area_m2": _area(rel, thr), "volume_m3": _volume(rel), "max_thickness_m": _max(rel)},
         "deposit": {"area_m2": _area(dep, thr), "volume_m3": _volume(dep), "max_thickness_m": _max(dep)},
         "inundated_area_m2": _area(r.get("max_flow_depth"), thr),
