@@ -9,7 +9,6 @@ run made once for the module. The faults of a running process (signals, full
 disks, file-size limits) are in tests/test_results_isolation.py.
 """
 
-import shutil
 from pathlib import Path
 
 import numpy as np

@@ -84,3 +84,25 @@ def test_repository_cases_are_valid():
     for c in shipped:
         loaded = load_case(c.path)
         assert loaded.case.title, c.name
+
+
+def test_a_shipped_case_written_elsewhere_keeps_its_data(tmp_path):
+    """`debrisflow init --case terrain/ryggfonn` into another folder: its DTM
+    and release paths become absolute (they named files relative to the
+    repository's cases/), so the copy loads where it was written."""
+    shipped = next(c for c in templates.list_shipped_cases() if c.name == "terrain/ryggfonn")
+    written = templates.write_template(tmp_path / "mine.yaml", "terrain/ryggfonn")
+    text = written.read_text()
+    assert "../../../shared/data/ryggfonn/dtm.tif" in shipped.path.read_text()
+    dtm = (shipped.path.parent / "../../../shared/data/ryggfonn/dtm.tif").resolve()
+    assert f"file: {dtm}" in text
+    for line in text.splitlines():  # no relative data path is left
+        assert "../" not in line.split("#")[0], line
+    if not dtm.is_file():
+        pytest.skip(f"{dtm} is absent (../shared/data is not on this machine): the case cannot be loaded")
+    load_case(written)
+    again = templates.write_template(shipped.path.parent / "copy_in_place.yaml", "terrain/ryggfonn")
+    try:  # in the shipped case's own folder the text stays as it is
+        assert again.read_text() == shipped.path.read_text()
+    finally:
+        again.unlink()

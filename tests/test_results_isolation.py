@@ -412,7 +412,6 @@ def test_a_full_disk_ends_the_run_failed_with_its_rasters(tmp_path, monkeypatch)
 def test_the_output_directory_deleted_while_running(tmp_path):
     """``rm -r`` of the output directory mid-run: exit 1, one line saying the
     file is gone, and nothing recreated in its place."""
-    import subprocess
     import time
 
     case = _case(tmp_path)

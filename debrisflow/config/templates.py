@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import re
 from dataclasses import dataclass
 from typing import Optional, Union
 
@@ -73,6 +74,20 @@ def find_case(name: Optional[str], root: Optional[pathlib.Path] = None) -> Shipp
     raise CaseError(f"no shipped case named '{name}'; available: {names} (see `debrisflow init --list`)")
 
 
+#: A file path in a case: a raster or vector file named by one of these keys.
+_DATA_PATH = re.compile(r"(?P<key>\b(?:file|thickness|h_s|h_w|porosity_file|depth)\s*:\s*)"
+                        r"(?P<value>[^\s,}#'\"]+\.(?:tif|tiff|asc|gpkg|shp|geojson|json))")
+
+
+def _absolute_data_paths(text: str, folder: pathlib.Path) -> str:
+    """The case text with every relative data path made absolute (against the
+    shipped case's ``folder``), so the copy runs wherever it is written."""
+    def absolute(m):
+        value = pathlib.Path(m.group("value"))
+        return m.group("key") + (str(value) if value.is_absolute() else str((folder / value).resolve()))
+    return _DATA_PATH.sub(absolute, text)
+
+
 def write_template(
     path: Union[str, os.PathLike],
     name: Optional[str] = None,
@@ -83,8 +98,9 @@ def write_template(
 
     If ``path`` is an existing directory the file is written into it as
     ``case.yaml`` (template) or ``<case name>.yaml``. An existing file is
-    only replaced with ``force=True``. The text is copied verbatim: relative
-    paths in a shipped case stay relative to the case file. Returns the path
+    only replaced with ``force=True``. The text is copied verbatim, except
+    that written into another folder its relative data paths (DTM, release
+    rasters and vectors) become absolute, so that the copy runs there. Returns the path
     written; raises :class:`CaseError` for an unknown name or an existing file."""
     case = find_case(name, root)
     target = pathlib.Path(path).expanduser()
@@ -97,6 +113,8 @@ def write_template(
         text = case.path.read_text(encoding="utf-8")
     except OSError as exc:
         raise CaseError(f"cannot read the shipped case {case.path}: {exc.strerror or exc}") from None
+    if target.resolve().parent != case.path.resolve().parent:
+        text = _absolute_data_paths(text, case.path.resolve().parent)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         target.write_text(text, encoding="utf-8")
