@@ -366,7 +366,8 @@ class Engine:
                                  vel[k] if e.v_sm is None else e.v_sm, e.v_oth,
                                  self.rho.get("solid", 1.0), self.rho.get("fluid", 0.0), s.drag_law, s.drag_p[0],
                                  s.drag_p[1], s.solid_law, s.tan_phi, s.xi, s.stress_mode, s.fluid_law,
-                                 s.n_manning, e.acc, e.rate)
+                                 s.n_manning, self.metric and not self.vertical, e.geo.slope, e.geo.cos, e.acc,
+                                 e.rate)
         for k in self._awake:  # a sleeper's explicit acceleration: its last one (the local step stops it)
             sl = self.asleep[k]
             ev[k].acc[sl] = self._cache[k][4][sl]

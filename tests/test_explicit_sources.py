@@ -82,3 +82,33 @@ def test_explicit_coulomb_deceleration():
     mid = np.abs(s["position"][:, 0] - 0.2) < 2.0
     expect = 2.0 - math.tan(math.radians(30.0)) * 9.81 * 0.1
     assert np.abs(s["velocity"][mid, 0] - expect).max() <= 1e-6
+
+
+@pytest.mark.parametrize("phase", ["solid", "fluid"])
+def test_explicit_and_local_sources_agree_on_a_dtm(tmp_path, phase):
+    """A layer sliding down a 30 deg plane given as a DTM, with the |v|^2 law
+    of the phase (Voellmy xi = 200 m/s^2 on the solid, Manning n = 0.05 on the
+    fluid): ``numerics.source_terms: explicit`` and the default local step
+    give the same mean speed at t = 3 s within 1 % (measured 0.3 % solid, 0.7 %
+    fluid; before the two shared one function, basal_laws, the explicit terms
+    on a DTM lacked the local step's 1/cos(theta) and surface speed: 5.9 % and
+    10.6 % faster)."""
+    from debrisflow.terrain import generated, inclined_plane, write_geotiff
+
+    write_geotiff(tmp_path / "plane.tif", generated(inclined_plane(30.0), (-5.0, 80.0), (-12.0, 12.0), 1.0))
+    phases = ({"solid": {"density": RHO_S, "basal": {"law": "voellmy", "friction_angle_deg": 10.0,
+                                                       "turbulence": 200.0}, "basal_normal_stress": "total"}}
+              if phase == "solid" else {"fluid": {"density": RHO_W, "basal": {"law": "manning", "coefficient": 0.05}}})
+    heights = {"h_s": 1.0, "h_w": 0.0} if phase == "solid" else {"h_s": 0.0, "h_w": 1.0}
+    speeds = {}
+    for sources in ("implicit", "explicit"):
+        case = {"dimension": 2, "bed": {"type": "dtm", "file": "plane.tif", "curvature": False}, "phases": phases,
+                "initial": [{"region": {"shape": "rectangle", "x_min": 0.0, "x_max": 12.0, "y_min": -6.0,
+                                        "y_max": 6.0}, **heights}],
+                "numerics": {"particle_spacing": 1.0, "source_terms": sources, "splitting": {"enabled": False}},
+                "time": {"end": 3.0, "snapshot_interval": 3.0}}
+        run = run_dict(case, base_dir=tmp_path)
+        last = run.snapshots[-1].phases[phase]
+        speeds[sources] = float(np.average(last["speed"], weights=last["volume"]))
+    assert speeds["implicit"] > 5.0
+    assert speeds["explicit"] == pytest.approx(speeds["implicit"], rel=0.01), speeds

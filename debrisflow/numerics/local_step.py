@@ -38,6 +38,30 @@ TINY = 1e-12
 
 
 @njit(cache=True, inline="always")
+def basal_laws(s_law, tan_phi, xi, stress_mode, w_law, n_manning, rho_s, rho_w, g_n, h_s, h, metric, cos_t):
+    """The basal resistance per unit area of both source-term treatments (the
+    local step and ``numerics.source_terms: explicit``): (F_c, c_s, c_w) with
+    the solid's force F_c + c_s |v|^2 and the fluid's c_w |v|^2. With
+    ``metric`` (a DTM: heights are vertical thicknesses, areas map areas) the
+    |v|^2 laws are divided by cos(theta) (``cos_t``) and Manning sees the
+    bed-normal depth h cos; F_c per map area is tan(phi) rho g_n h as it
+    stands (the deceleration stays tan(phi) g_n). |v| is then the speed along
+    the surface, :func:`surface_speed`."""
+    sig = solid_normal_stress(stress_mode, rho_s, rho_w, g_n, h_s)
+    Fc, c_s = solid_basal(s_law, tan_phi, xi, sig, rho_s, g_n, h_s, h)
+    if metric:
+        return Fc, c_s / cos_t, fluid_basal(w_law, n_manning, rho_w, g_n, h * cos_t) / cos_t
+    return Fc, c_s, fluid_basal(w_law, n_manning, rho_w, g_n, h)
+
+
+@njit(cache=True, inline="always")
+def surface_speed(vx, vy, sx, sy):
+    """The speed along the bed surface of a map velocity (vx, vy) where the bed's
+    gradient is (sx, sy): sqrt(|v|^2 + (grad Z . v)^2); |v| for (sx, sy) = 0."""
+    return math.sqrt(vx * vx + vy * vy + (sx * vx + sy * vy) ** 2)
+
+
+@njit(cache=True, inline="always")
 def _implicit_speed(m, u, dtF, dtc):
     """Speed u' >= 0 solving m u' = m u - dtF - dtc u'^2 (0 if m u <= dtF)."""
     b = m * u - dtF
@@ -80,7 +104,7 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, vss_x, vss_y, vws_x, vws_y, dnx, 
         resp_w = (1.0 - phi1) / M
     if m_s > TINY and (Fc > 0.0 or c_s > 0.0):
         meff = 1.0 / inv_meff
-        u = math.sqrt(vsx * vsx + vsy * vsy + (sx * vsx + sy * vsy) ** 2)
+        u = surface_speed(vsx, vsy, sx, sy)
         un = _implicit_speed(meff, u, dt * Fc, dt * c_s)
         if Fc > 0.0:
             load = meff * u / (dt * Fc)
@@ -97,7 +121,7 @@ def local_solve(m_s, m_w, k, Fc, c_s, c_w, dt, vss_x, vss_y, vws_x, vws_y, dnx, 
         vwx += resp_w * jx
         vwy += resp_w * jy
     if m_w > TINY and c_w > 0.0:
-        u = math.sqrt(vwx * vwx + vwy * vwy + (sx * vwx + sy * vwy) ** 2)
+        u = surface_speed(vwx, vwy, sx, sy)
         if u > 0.0:
             fac = _implicit_speed(m_w, u, 0.0, dt * c_w) / u
             vwx *= fac
@@ -149,18 +173,10 @@ def local_update(is_solid, n, h_own, h_oth, g_n, v_own_s, sm_own_n, sm_own_s, v_
         if drag_law != 0 and h > 0.0:
             nn = h_w / h
             k = h * drag_coefficient(drag_law, drag_p0, drag_p1, nn, rho_s, rho_w, g_n[i])
-        sig = solid_normal_stress(stress_mode, rho_s, rho_w, g_n[i], h_s)
-        Fc, c_s = solid_basal(s_law, tan_phi, xi, sig, rho_s, g_n[i], h_s, h)
-        sx = 0.0
-        sy = 0.0
-        if metric:
-            c = cos_t[i]
-            c_s = c_s / c
-            c_w = fluid_basal(w_law, n_manning, rho_w, g_n[i], h * c) / c
-            sx = slope[i, 0]
-            sy = slope[i, 1]
-        else:
-            c_w = fluid_basal(w_law, n_manning, rho_w, g_n[i], h)
+        Fc, c_s, c_w = basal_laws(s_law, tan_phi, xi, stress_mode, w_law, n_manning, rho_s, rho_w, g_n[i], h_s, h,
+                                  metric, cos_t[i] if metric else 1.0)
+        sx = slope[i, 0] if metric else 0.0
+        sy = slope[i, 1] if metric else 0.0
         sgn = 1.0 if is_solid else -1.0  # D = v_w - v_s
         dnx = sgn * (v_oth_n[i, 0] - sm_own_n[i, 0])
         dny = sgn * (v_oth_n[i, 1] - sm_own_n[i, 1])
@@ -185,7 +201,7 @@ V_EPS = 1e-6  # m/s: the explicit Coulomb term's direction v / sqrt(|v|^2 + V_EP
 
 @njit(cache=True, parallel=True)
 def explicit_sources(is_solid, n, h_own, h_oth, g_n, v_own, sm_own, v_oth, rho_s, rho_w, drag_law, drag_p0,
-                     drag_p1, s_law, tan_phi, xi, stress_mode, w_law, n_manning, acc, rate):
+                     drag_p1, s_law, tan_phi, xi, stress_mode, w_law, n_manning, metric, slope, cos_t, acc, rate):
     """The paper's treatment (``numerics.source_terms: explicit``, the baseline
     of the work-precision benchmark): drag and basal friction as explicit
     accelerations added to the right-hand side of every Runge-Kutta stage,
@@ -197,7 +213,10 @@ def explicit_sources(is_solid, n, h_own, h_oth, g_n, v_own, sm_own, v_oth, rho_s
     Coulomb term at rest. ``rate`` gets the drag relaxation rate
     lambda = k (1/m_s + 1/m_w) (1/s) per particle, which limits the time step.
     The slip is v_oth - sm_own, the difference of the two phases' interpolated
-    velocities (sm_own: this phase's own, smoothed), as in local_update."""
+    velocities (sm_own: this phase's own, smoothed), as in local_update; the
+    basal laws and, on a DTM (``metric``, ``slope``, ``cos_t``), the speed
+    along the surface are local_update's (:func:`basal_laws`,
+    :func:`surface_speed`)."""
     for i in prange(n):
         if is_solid:
             h_s = h_own[i]
@@ -218,14 +237,14 @@ def explicit_sources(is_solid, n, h_own, h_oth, g_n, v_own, sm_own, v_oth, rho_s
         dvy = v_oth[i, 1] - sm_own[i, 1]
         vx = v_own[i, 0]
         vy = v_own[i, 1]
-        u = math.sqrt(vx * vx + vy * vy)
+        u = surface_speed(vx, vy, slope[i, 0], slope[i, 1]) if metric else math.sqrt(vx * vx + vy * vy)
+        Fc, c_s, c_w = basal_laws(s_law, tan_phi, xi, stress_mode, w_law, n_manning, rho_s, rho_w, g_n[i], h_s, h,
+                                  metric, cos_t[i] if metric else 1.0)
         if is_solid:
             if m_s <= TINY:
                 continue
             ax = k * dvx / m_s
             ay = k * dvy / m_s
-            sig = solid_normal_stress(stress_mode, rho_s, rho_w, g_n[i], h_s)
-            Fc, c_s = solid_basal(s_law, tan_phi, xi, sig, rho_s, g_n[i], h_s, h)
             f = (Fc + c_s * u * u) / (m_s * math.sqrt(u * u + V_EPS * V_EPS))
             acc[i, 0] += ax - f * vx
             acc[i, 1] += ay - f * vy
@@ -234,7 +253,6 @@ def explicit_sources(is_solid, n, h_own, h_oth, g_n, v_own, sm_own, v_oth, rho_s
                 continue
             ax = k * dvx / m_w
             ay = k * dvy / m_w
-            c_w = fluid_basal(w_law, n_manning, rho_w, g_n[i], h)
             f = c_w * u / m_w
             acc[i, 0] += ax - f * vx
             acc[i, 1] += ay - f * vy
