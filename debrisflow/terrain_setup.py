@@ -263,10 +263,11 @@ def _seed_raster(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_d
     half = 0.5 * t.dx
     pts, area = _lattice_box(xc[cols].min() - half, xc[cols].max() + half,
                              yc[rows].min() - half, yc[rows].max() + half, dx, _corner(t))
-    jj = np.clip(np.floor((pts[:, 0] - (t.x0 - half)) / t.dx).astype(int), 0, t.shape[1] - 1)
-    ii = np.clip(np.floor(((t.y0 + half) - pts[:, 1]) / t.dx).astype(int), 0, t.shape[0] - 1)
-    H_s, H_w = grids[0][ii, jj], grids[1][ii, jj]
-    keep = (H_s + H_w) > 0
+    # each particle takes the mean thickness over its own cell (dx x dx), however the raster's cells fall
+    # on it; a particle whose cell is less than half covered by the release is left out (its mass goes to
+    # the others through the volume scaling below), so no particle gets a sliver's volume
+    (H_s, H_w, covered) = _cell_means([grids[0], grids[1], (total > 0).astype(float)], t, pts, dx)
+    keep = ((H_s + H_w) > 0) & (covered >= 0.5)
     if not keep.any():
         raise TerrainError(f"{field}: the release ({src}) is thinner than one particle spacing "
                            f"({dx:g} m) everywhere; use a smaller numerics.particle_spacing")
@@ -284,6 +285,34 @@ def _seed_raster(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_d
     if np.all(np.abs(shift) < 0.5 * dx):
         pts = pts + shift
     return pts, area, H_s, H_w, exact
+
+
+def _cell_means(grids, t: Terrain, pts: np.ndarray, dx: float):
+    """The mean of each grid (on the DTM window's cells) over each point's
+    square cell of side ``dx``: exact for cell-wise constant values, from a
+    summed-area table (bilinear in it: the integral up to a point inside a
+    cell is linear in each coordinate). Parts outside the window count as 0."""
+    ny, nx = t.shape
+    c = t.dx
+    left, top = t.x0 - 0.5 * c, t.y0 + 0.5 * c
+    d = 0.5 * dx
+    u = np.clip(np.stack([pts[:, 0] - d - left, pts[:, 0] + d - left]) / c, 0.0, nx)
+    v = np.clip(np.stack([top - (pts[:, 1] + d), top - (pts[:, 1] - d)]) / c, 0.0, ny)
+    out = []
+    for g in grids:
+        sat = np.zeros((ny + 1, nx + 1))
+        sat[1:, 1:] = np.cumsum(np.cumsum(np.nan_to_num(g) * (c * c), axis=0), axis=1)
+
+        def at(vv, uu):
+            i0 = np.minimum(np.floor(vv).astype(int), ny - 1)
+            j0 = np.minimum(np.floor(uu).astype(int), nx - 1)
+            fv, fu = vv - i0, uu - j0
+            return ((1 - fv) * (1 - fu) * sat[i0, j0] + (1 - fv) * fu * sat[i0, j0 + 1]
+                    + fv * (1 - fu) * sat[i0 + 1, j0] + fv * fu * sat[i0 + 1, j0 + 1])
+
+        integral = at(v[1], u[1]) - at(v[0], u[1]) - at(v[1], u[0]) + at(v[0], u[0])
+        out.append(integral / (dx * dx))
+    return out
 
 
 def release_top(phases) -> np.ndarray:

@@ -70,3 +70,43 @@ def test_the_same_particles_wherever_the_origin(tmp_path):
     assert a[0].n == a[1].n > 200
     assert np.abs(a[1].pos[:, :2] - np.array([500000.0, 5000000.0]) - a[0].pos[:, :2]).max() < 1e-6
     assert np.allclose(a[0].V, a[1].V, rtol=1e-9)
+
+
+def test_a_release_raster_finer_than_the_spacing_gives_no_slivers(tmp_path):
+    """A disk of radius 3 m, 1 m thick, on a raster of 0.07 m cells (off the
+    DTM's 0.2 m cells), seeded at 0.5 m: each particle takes the raster's mean
+    over its own cell, and a particle whose cell is less than half covered is
+    left out. The smallest particle volume is 0.18 of the median (0.035 when
+    particles took the thickness of the cell under their centre) and the
+    smallest smoothing length 0.71 of the median (0.43): no sliver sets the
+    time step. The volume is the raster's; the centre of mass to 1e-3 spacing."""
+    from debrisflow.verification.runner import run_file
+
+    folder = tmp_path / "fine"
+    folder.mkdir()
+    write_geotiff(folder / "dtm.tif", generated(lambda X, Y: 0.0 * X, (-10.0, 10.0), (-10.0, 10.0), 0.2))
+    cell, left, top = 0.07, -5.03, 5.01
+    n = int(10 / cell)
+    X, Y = np.meshgrid(left + cell * (np.arange(n) + 0.5), top - cell * (np.arange(n) + 0.5))
+    h = np.where(X**2 + Y**2 <= 9.0, 1.0, 0.0)
+    with rasterio.open(folder / "rel.tif", "w", driver="GTiff", width=n, height=n, count=1, dtype="float64",
+                       crs=LOCAL_CRS, transform=from_origin(left, top, cell, cell)) as dst:
+        dst.write(h, 1)
+    (folder / "case.yaml").write_text("""dimension: 2
+bed: {type: dtm, file: dtm.tif}
+phases:
+  solid: {density: 2000, basal: {law: coulomb, friction_angle_deg: 30}}
+initial:
+  - region: {shape: raster, thickness: rel.tif}
+    porosity: 0.0
+numerics: {particle_spacing: 0.5}
+time: {end: 0.1}
+""")
+    loaded = load_case(folder / "case.yaml")
+    solid = lower(loaded.case, loaded.directory).phases["solid"]
+    assert solid.V.min() >= 0.15 * np.median(solid.V)
+    assert solid.V.sum() == pytest.approx(float(h.sum()) * cell**2, rel=1e-9)
+    com = np.array([(h * X).sum(), (h * Y).sum()]) / h.sum()
+    assert np.abs(solid.V @ solid.pos[:, :2] / solid.V.sum() - com).max() < 1e-3 * 0.5
+    first = run_file(folder / "case.yaml").snapshots[0].phases["solid"]["smoothing_length"]
+    assert first.min() >= 0.6 * np.median(first)
