@@ -97,6 +97,13 @@ class PostResult:
 
 
 # ------------------------------------------------------------------ helpers
+def _log_failure(what: str) -> None:
+    """One line at ERROR for the exception being handled; its traceback at
+    INFO, in run.log and behind --verbose, not on the terminal by default."""
+    log.error("%s", what)
+    log.info("traceback of the above:\n%s", traceback.format_exc())
+
+
 def _signal_name() -> str:
     return signals.describe(signals.received())
 
@@ -210,13 +217,13 @@ def _reports(snap_path: pathlib.Path, out: pathlib.Path, plots: bool):
         if not results.complete and (out / SNAPSHOTS_FILE).is_file():
             results.superseded = out / SNAPSHOTS_FILE
     except Exception as exc:  # noqa: BLE001 - reported, the snapshots stay
-        log.exception("cannot read the results in %s", snap_path)
+        _log_failure(f"cannot read the results in {snap_path}")
         return None, [], [], [f"cannot read the results: {type(exc).__name__}: {exc}"]
     try:
         report = build_report(results)
         report_paths = write_reports(report, folder)
     except Exception as exc:  # noqa: BLE001
-        log.exception("the report of %s failed", snap_path)
+        _log_failure(f"the report of {snap_path} failed")
         problems.append(f"report failed: {type(exc).__name__}: {exc}")
     if plots:
         try:
@@ -224,7 +231,7 @@ def _reports(snap_path: pathlib.Path, out: pathlib.Path, plots: bool):
 
             plot_paths = draw_plots(results, folder)
         except Exception as exc:  # noqa: BLE001
-            log.exception("the plots of %s failed", snap_path)
+            _log_failure(f"the plots of {snap_path} failed")
             problems.append(f"plots failed: {type(exc).__name__}: {exc}")
     return report, report_paths, plot_paths, problems
 
@@ -343,7 +350,7 @@ def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) 
                                  else f"cannot write the results: {exc.strerror or exc}",
                                  particles={k: p.n for k, p in setup.phases.items()})
             else:
-                log.error("the run of %s raised:\n%s", loaded.path, traceback.format_exc())
+                _log_failure(f"the run of {loaded.path} raised {type(exc).__name__}: {exc}")
                 stats = RunStats(status="failed", message=f"{type(exc).__name__}: {exc}",
                                  particles={k: p.n for k, p in setup.phases.items()})
         if isinstance(sink, _EndpointSnapshots):
@@ -390,7 +397,7 @@ def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) 
         try:
             rundir.commit()
         except OSError as exc:
-            log.exception("moving the products of %s failed", stage)
+            _log_failure(f"moving the products of {stage} failed")
             problems.append(f"the complete results stay in {stage}: moving them to {out} failed: "
                             f"{exc.strerror or exc}")
         else:
@@ -443,7 +450,7 @@ def _terrain_outputs(folder: pathlib.Path, setup, stats: RunStats, snap_path: pa
             write_band(rasters / "elevation.tif", t.terrain, t.z_original, "bed elevation of the DTM window "
                        "the run used, before any erosion", "m", tags=identity)
         except Exception as exc:  # noqa: BLE001
-            log.exception("the rasters of %s failed", folder)
+            _log_failure(f"the rasters of {folder} failed")
             problems.append(f"rasters failed: {type(exc).__name__}: {exc}")
     if stats.status not in SUCCESS:
         return problems
@@ -454,7 +461,7 @@ def _terrain_outputs(folder: pathlib.Path, setup, stats: RunStats, snap_path: pa
     except ImportError:
         pass
     except Exception as exc:  # noqa: BLE001
-        log.exception("the XDMF file of %s failed", folder)
+        _log_failure(f"the XDMF file of {folder} failed")
         problems.append(f"xdmf failed: {type(exc).__name__}: {exc}")
     return problems
 

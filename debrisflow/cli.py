@@ -35,6 +35,7 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_show_locals=False,
+    pretty_exceptions_enable=False,  # main() says it in one line (DEBRISFLOW_DEBUG=1: the traceback)
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
@@ -316,9 +317,15 @@ def main(argv: Optional[List[str]] = None) -> None:
     try:
         with signals.handling():
             try:
-                app(args=argv, prog_name="debrisflow")
+                app(args=argv, prog_name="debrisflow", standalone_mode=True)
             except SystemExit as exc:
                 code = exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_FAILED)
+            except Exception as exc:  # a bug: one line, the traceback behind DEBRISFLOW_DEBUG=1
+                if os.environ.get("DEBRISFLOW_DEBUG", "") not in ("", "0"):
+                    raise
+                _err(f"internal error: {type(exc).__name__}: {exc} (a bug in debrisflow: please report it with the "
+                     "traceback that DEBRISFLOW_DEBUG=1 shows)")
+                code = EXIT_FAILED
     except KeyboardInterrupt:
         _err(f"interrupted ({signals.describe(signals.received())})")
         code = signals.exit_code(signals.received())
