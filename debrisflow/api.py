@@ -287,9 +287,8 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool, warnings=
     except OSError as exc:
         raise CaseError(f"cannot write in {rundir.stage}: {exc.strerror or exc}") from None
     run_id = new_run_id()
-    run_log = logs.run_log(rundir.stage / RUN_LOG)  # moved up with the other products
     try:
-        run_log.__enter__()
+        run_log = logs.RunLog(rundir.stage / RUN_LOG).open()  # moved up with the other products
     except OSError as exc:
         raise CaseError(f"cannot write {rundir.stage / RUN_LOG}: {exc.strerror or exc}") from None
     try:
@@ -304,7 +303,7 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool, warnings=
         log.info("status: interrupted (%s)", exc)
         raise
     finally:
-        run_log.__exit__(None, None, None)
+        run_log.close()
     return result
 
 

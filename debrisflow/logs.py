@@ -6,19 +6,18 @@ All messages go through the ``debrisflow`` logger. :func:`configure` (called
 by the command line) shows warnings and above on standard error, or every
 message from ``--log-level`` / ``--verbose`` down, plus the progress lines
 of :class:`ProgressLog` when standard error is not a terminal (a batch job's
-log, CI). :func:`run_log` writes every message of a run, from INFO up, with
+log, CI). :class:`RunLog` writes every message of a run, from INFO up, with
 times, into the run's ``run.log``. A program using :mod:`debrisflow.api`
 configures logging as it likes (the records propagate to the root logger).
 """
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import sys
 import time as _time
 from pathlib import Path
-from typing import Iterator, Optional
+from typing import Optional
 
 LOGGER = "debrisflow"
 #: The logger of the progress lines (INFO).
@@ -67,26 +66,37 @@ def configure(level: str = "warning", progress_lines: bool = False) -> None:
     logger.setLevel(min(threshold, logging.INFO))
 
 
-@contextlib.contextmanager
-def run_log(path: Path) -> Iterator[None]:
-    """Within the block, every ``debrisflow`` message from INFO up also goes,
-    with its time and level, to the file ``path`` (created at once: an
-    OSError if it cannot be). The file may be renamed meanwhile (its records
-    follow it)."""
-    logger = logging.getLogger(LOGGER)
-    handler = logging.FileHandler(path, encoding="utf-8")
-    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%Y-%m-%dT%H:%M:%S"))
-    handler.setLevel(logging.INFO)
-    previous = logger.level
-    if logger.getEffectiveLevel() > logging.INFO:
-        logger.setLevel(logging.INFO)
-    logger.addHandler(handler)
-    try:
-        yield
-    finally:
-        logger.removeHandler(handler)
-        handler.close()
-        logger.setLevel(previous)
+class RunLog:
+    """Every ``debrisflow`` message from INFO up also goes, with its time and
+    level, to the file ``path`` between :meth:`open` (an OSError if the file
+    cannot be created) and :meth:`close`. The file may be renamed meanwhile
+    (its records follow it)."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._handler: Optional[logging.Handler] = None
+        self._previous_level = logging.NOTSET
+
+    def open(self) -> "RunLog":
+        logger = logging.getLogger(LOGGER)
+        handler = logging.FileHandler(self.path, encoding="utf-8")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%Y-%m-%dT%H:%M:%S"))
+        handler.setLevel(logging.INFO)
+        self._previous_level = logger.level
+        if logger.getEffectiveLevel() > logging.INFO:
+            logger.setLevel(logging.INFO)
+        logger.addHandler(handler)
+        self._handler = handler
+        return self
+
+    def close(self) -> None:
+        if self._handler is None:
+            return
+        logger = logging.getLogger(LOGGER)
+        logger.removeHandler(self._handler)
+        self._handler.close()
+        self._handler = None
+        logger.setLevel(self._previous_level)
 
 
 class ProgressLog:
