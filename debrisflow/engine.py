@@ -958,7 +958,7 @@ def _run(setup: Setup, observers) -> RunStats:
 
         eng.rasters = RasterAccumulator(setup.terrain.terrain, eng.rho, setup.front_threshold)
         eng.rasters.erosion = eng.erosion
-        eng.rasters.set_release(eng.grid_phases())
+        eng.rasters.set_release(eng.grid_phases(), setup.release_input)
         stats.outputs["rasters"] = eng.rasters
     eng.clock = clk = StageClock()  # the loop only (not the set-up above)
     t0 = _time.perf_counter()

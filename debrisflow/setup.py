@@ -100,7 +100,8 @@ class Setup:
     curvature: bool = True
     vertical: bool = False  # DTM with bed.pressure: vertical (Saint-Venant, well balanced)
     explicit_sources: bool = False  # numerics.source_terms: explicit (the paper's scheme, a baseline)
-    release_top: Optional[np.ndarray] = None  # (x, y, z) of the highest initial particle (m)
+    release_top: Optional[np.ndarray] = None  # (x, y, z) of the highest release point R (m)
+    release_input: Optional[np.ndarray] = None  # (2, ny, nx): solid, fluid input thickness (m) on the window
     erosion: Optional[object] = None  # erosion state on the DTM grid, None when off
     rasters: bool = False
     warnings: List[str] = field(default_factory=list)
@@ -271,9 +272,10 @@ def lower(case: S.Case, base_dir=".") -> Setup:
     eta = num.eta(d)
     c = lattice_volume_factor(num.kernel, d, eta) if num.calibrate_volumes else 1.0
     acc = {"solid": [], "fluid": []}
+    given: list = []  # the input thickness grids of raster regions (the release as given)
     for i, reg in enumerate(case.initial):
         if window is not None:
-            pts, area, H_s, H_w, exact = TS.seed_dtm_region(reg, i, window, dx, Path(base_dir), warnings)
+            pts, area, H_s, H_w, exact = TS.seed_dtm_region(reg, i, window, dx, Path(base_dir), warnings, given)
             per_phase = {"solid": H_s, "fluid": H_w}
         else:
             pts, area, prof = seed_region(reg, dx)
@@ -332,6 +334,8 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         rd = sdir.copy()
     nrm = np.linalg.norm(rd)
     rd = rd / nrm if nrm > 0 else np.array([1.0, 0.0])
+    # when every region is a raster, the release as given: its rasters, its area, its highest point R
+    release_input = np.sum(given, axis=0) if given and len(given) == len(case.initial) else None
     return Setup(
         dim=d, g=g, kernel=KERNEL_IDS[num.kernel], eta=eta, growth=num.max_smoothing_growth,
         grad_h=num.grad_h, integrator=num.integrator, cfl=num.cfl, dt_max=num.dt_max, dt_min=num.dt_min,
@@ -358,6 +362,7 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         explicit_sources=num.source_terms == "explicit",
         erosion=(TS.make_erosion(case.erosion, window, Path(base_dir), {k: p.density for k, p in phases.items()},
                                  warnings) if window is not None else None),
-        release_top=TS.release_top(phases) if window is not None else None,
+        release_top=(TS.release_top(phases, release_input, window.terrain) if window is not None else None),
+        release_input=release_input,
         rasters=window is not None and out.rasters, warnings=warnings,
     )

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import List, Tuple
+from typing import List, Optional, Tuple
 
 import numpy as np
 
@@ -99,14 +99,16 @@ def region_bbox(reg: S.Region, i: int, base_dir: Path) -> Tuple[float, float, fl
 
 # ------------------------------------------------------------------ seeding
 def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_dir: Path,
-                    warnings: List[str]):
+                    warnings: List[str], given: Optional[list] = None):
     """Lattice points of one region on the DTM.
 
     Returns (pts (N x 2), area (N) m^2, H_s (N), H_w (N) vertical thicknesses
     in m, exact) where ``exact`` is (V_s, V_w) target volumes (m^3) for a
     raster region, the string "surface" for a region filled to a
     ``surface_elevation`` (whose summation heights the engine then matches to
-    H exactly, engine.match_initial_heights), else None."""
+    H exactly, engine.match_initial_heights), else None. A raster region
+    appends its input thickness grids (solid, fluid; vertical, on the
+    window's cells) to ``given``."""
     from .setup import seed_region
 
     t = window.terrain
@@ -124,7 +126,9 @@ def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, bas
     elif s.shape in ("polygons", "geojson"):
         pts, area, H_s, H_w = _seed_polygons(reg, i, t, dx, base_dir, warnings)
     else:
-        pts, area, H_s, H_w, exact = _seed_raster(reg, i, window, dx, base_dir, warnings)
+        pts, area, H_s, H_w, exact, grids = _seed_raster(reg, i, window, dx, base_dir, warnings)
+        if given is not None:
+            given.append(grids)
     samp = t.sample(pts[:, 0], pts[:, 1])
     bad = ~samp["inside"] & ((H_s > 0) | (H_w > 0))
     if bad.any():
@@ -284,7 +288,7 @@ def _seed_raster(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_d
     shift = want - have
     if np.all(np.abs(shift) < 0.5 * dx):
         pts = pts + shift
-    return pts, area, H_s, H_w, exact
+    return pts, area, H_s, H_w, exact, np.stack(grids)
 
 
 def _cell_means(grids, t: Terrain, pts: np.ndarray, dx: float):
@@ -315,9 +319,17 @@ def _cell_means(grids, t: Terrain, pts: np.ndarray, dx: float):
     return out
 
 
-def release_top(phases) -> np.ndarray:
-    """(x, y, z) of the highest initial particle (m): the origin of the travel
-    distances and of the travel angle."""
+def release_top(phases, given: Optional[np.ndarray] = None, t: Optional[Terrain] = None) -> np.ndarray:
+    """(x, y, z) of the highest release point R (m): the origin of the travel
+    distances and of the travel angle. From the input (``given``: the release
+    thickness grids on the cells of ``t``) the centre and elevation of the
+    highest cell holding mass; else the highest initial particle."""
+    if given is not None and t is not None:
+        z = np.where(given.sum(axis=0) > 0.0, t.z, -np.inf)
+        if np.isfinite(z.max()):
+            i, j = np.unravel_index(int(np.argmax(z)), z.shape)
+            xc, yc = t.cell_centres()
+            return np.array((xc[j], yc[i], z[i, j]))
     best = None
     for p in phases.values():
         if p.z0 is None or p.z0.size == 0:

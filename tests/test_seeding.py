@@ -110,3 +110,49 @@ time: {end: 0.1}
     assert np.abs(solid.V @ solid.pos[:, :2] / solid.V.sum() - com).max() < 1e-3 * 0.5
     first = run_file(folder / "case.yaml").snapshots[0].phases["solid"]["smoothing_length"]
     assert first.min() >= 0.6 * np.median(first)
+
+
+def test_release_area_and_highest_point_come_from_the_input(tmp_path):
+    """A raster release of 40 m x 40 m (2 m thick) on a 5 m DTM sloping at
+    0.3: the report's release area, volume and highest release point R are
+    the input raster's at every particle spacing (1,600 m^2, 3,200 m^3; the
+    particles' splat gave 15,550 / 11,850 / 11,150 m^2 for Ryggfonn's 9,550 m^2
+    at 5 / 2.5 / 1.25 m), and R is the centre of the highest cell with mass."""
+    import json
+
+    from debrisflow.api import run_case
+
+    folder = tmp_path / "area"
+    folder.mkdir()
+    write_geotiff(folder / "dtm.tif", generated(lambda X, Y: -0.3 * X, (0.0, 300.0), (-100.0, 100.0), 5.0))
+    with rasterio.open(folder / "dtm.tif") as src:
+        profile, z = src.profile, src.read(1)
+    xc = 5.0 * np.arange(z.shape[1])  # the cell centres of generated()
+    yc = 100.0 - 5.0 * np.arange(z.shape[0])
+    X, Y = np.meshgrid(xc, yc)
+    rel = np.where((X >= 40) & (X < 80) & (Y >= -20) & (Y < 20), 2.0, 0.0).astype(np.float32)
+    with rasterio.open(folder / "rel.tif", "w", **{**profile, "nodata": None}) as dst:
+        dst.write(rel, 1)
+    found = []
+    for spacing in (5.0, 2.5):
+        (folder / "case.yaml").write_text(f"""dimension: 2
+bed: {{type: dtm, file: dtm.tif, curvature: false}}
+phases:
+  solid: {{density: 2000, basal: {{law: coulomb, friction_angle_deg: 35}}}}
+initial:
+  - region: {{shape: raster, thickness: rel.tif}}
+    porosity: 0.0
+    thickness_measured: vertical
+numerics: {{particle_spacing: {spacing}}}
+time: {{end: 0.5}}
+output: {{plots: false}}
+""")
+        res = run_case(load_case(folder / "case.yaml"), output=folder / f"out{spacing}", progress=False)
+        assert res.ok, res.message
+        terrain = json.loads((folder / f"out{spacing}" / "report.json").read_text())["terrain"]
+        found.append((terrain["release"]["area_m2"], terrain["release"]["volume_m3"],
+                      terrain["runout"]["release_point"]))
+    for area, volume, point in found:
+        assert area == pytest.approx(1600.0) and volume == pytest.approx(3200.0, rel=1e-6)
+        assert point["x_m"] == pytest.approx(40.0) and point["z_m"] == pytest.approx(-12.0)  # the upslope cells
+    assert found[0][2] == found[1][2]

@@ -201,10 +201,15 @@ class RasterAccumulator:
         self._S[:] = 0.0
         return h
 
-    def set_release(self, phases: dict):
-        """Release thickness (total and per phase) from the t = 0 state; also
-        counts as the update at t = 0 (arrival time 0 in the release area)."""
+    def set_release(self, phases: dict, given=None):
+        """Release thickness (total and per phase): ``given`` (the input
+        thickness grids of solid and fluid on this grid's cells: the release
+        as the case gives it), else the t = 0 state's splat (wider by a
+        smoothing length). Also counts as the update at t = 0 (arrival time 0
+        in the release area)."""
         self.release = self._thickness(phases)
+        if given is not None and np.shape(given)[1:] == self.release.shape[1:]:
+            self.release = np.stack([np.asarray(given)[PHASE_ORDER.index(n)] for n in self.names])
         self.update(0.0, phases)
 
     def set_final(self, phases: dict, deposit_speed: float):
