@@ -78,11 +78,19 @@ def _root(
     version: bool = typer.Option(
         False, "--version", callback=_version_callback, is_eager=True, help="Print the version and exit."
     ),
+    debug: bool = typer.Option(
+        False, "--debug", help="Show every message and the traceback of a failure (as DEBRISFLOW_DEBUG=1).",
+    ),
 ) -> None:
     """Two-phase SPH simulation of debris flows.
 
     Start with `debrisflow init case.yaml`, edit it, then `debrisflow run case.yaml`.
     """
+    if debug:
+        os.environ["DEBRISFLOW_DEBUG"] = "1"
+        from debrisflow import logs
+
+        logs.configure("debug")
 
 
 # ---------------------------------------------------------------------- run
@@ -125,7 +133,8 @@ def run(
     from debrisflow import logs
     from debrisflow.config.loader import CaseError
 
-    level = (log_level or ("info" if verbose else "warning")).lower()
+    debugging = os.environ.get("DEBRISFLOW_DEBUG", "") not in ("", "0")
+    level = (log_level or ("debug" if debugging else "info" if verbose else "warning")).lower()
     if level not in logs.LEVELS:
         _err(f"--log-level {log_level!r}: allowed: {', '.join(logs.LEVELS)}")
         raise typer.Exit(EXIT_BAD_INPUT)
@@ -324,7 +333,7 @@ def main(argv: Optional[List[str]] = None) -> None:
                 if os.environ.get("DEBRISFLOW_DEBUG", "") not in ("", "0"):
                     raise
                 _err(f"internal error: {type(exc).__name__}: {exc} (a bug in debrisflow: please report it with the "
-                     "traceback that DEBRISFLOW_DEBUG=1 shows)")
+                     "traceback that `debrisflow --debug ...` shows)")
                 code = EXIT_FAILED
     except KeyboardInterrupt:
         _err(f"interrupted ({signals.describe(signals.received())})")
