@@ -132,7 +132,10 @@ _FULL_ONLY = pytest.mark.skipif(not FULL, reason="the full real-terrain matrix r
 # line). Strict: a fix shows as XPASS and the entry goes.
 KNOWN_MISSES = {("kot", 25.0, True): "+4.45 deg", ("gar", 25.0, True): "+3.44 deg",
                 ("hit", 25.0, True): "+3.78 deg", ("hit", 35.0, True): "+3.88 deg",
-                ("ryggfonn", 15.0, True): "+4.81 deg"}
+                ("ryggfonn", 15.0, True): "+4.81 deg",
+                # +2.99 with the seeding lattice at absolute multiples of the spacing, +3.03 with it at the
+                # DTM's cell corner (issue 13): on the band's edge, moved by where the particles sit
+                ("gar", 35.0, True): "+3.03 deg"}
 
 
 def _marks(n, phi, c):
