@@ -282,8 +282,10 @@ def test_a_case_file_too_large(corpus):
     root, out = corpus
     big = root / "big.yaml"
     big.write_text(BASE + "# " + "x" * (1 << 20) + "\n")
+    before = _tree(out)
     result, text = _invoke(["run", big, "--output", out])
     _check(result, text, 2, [f"case file {big} is", "more than a case file holds"])
+    assert _tree(out) == before
 
 
 def test_an_output_directory_that_is_a_file(corpus):
@@ -292,6 +294,7 @@ def test_an_output_directory_that_is_a_file(corpus):
     (root / "plain_file").write_text("x")
     result, text = _invoke(["run", root / "case.yaml", "--output", root / "plain_file"])
     _check(result, text, 2, [f"output directory {root / 'plain_file'} exists and is not a directory"])
+    assert (root / "plain_file").read_text() == "x"
 
 
 def test_warnings_for_inputs_that_run(corpus):
@@ -370,6 +373,7 @@ def test_postprocess_of_folders_without_results(corpus):
     _check(result, text, 2, ["neither snapshots.h5 nor incomplete/snapshots.partial.h5 is in"])
     result, text = _invoke(["postprocess", root / "ramp.tif"])
     _check(result, text, 2, ["is not a directory"])
+    assert not (root / "pp_empty" / "report.json").exists()
 
 
 def test_postprocess_of_an_hdf5_file_of_another_program(corpus):
@@ -382,6 +386,7 @@ def test_postprocess_of_an_hdf5_file_of_another_program(corpus):
         f["data"] = np.arange(3)
     result, text = _invoke(["postprocess", folder])
     _check(result, text, 2, [str(folder / "snapshots.h5"), "not debrisflow results"])
+    assert not (folder / "report.json").exists()
 
 
 # ------------------------------------------------------------------ init

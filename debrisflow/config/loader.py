@@ -86,7 +86,8 @@ class LineLoader(yaml.SafeLoader):
         super().__init__(stream)
         self.lines: dict[tuple, int] = {}
         self.duplicates: list[tuple[tuple, int, int]] = []
-        self.values = 0
+        self.values = 0  # values met so far, aliases expanded (MAX_VALUES)
+        self.data: Any = None  # the document, once _load has parsed it
 
     def construct_document(self, node):
         self._record(node, (), 0)
@@ -138,27 +139,33 @@ def _yaml_problem(exc: yaml.YAMLError, text: str) -> str:
     return out
 
 
+def _load(text: str) -> LineLoader:
+    """Parse ``text`` with a LineLoader: the loader, its ``data`` set; raises
+    yaml.YAMLError, or _TooLarge when aliases expand past MAX_VALUES."""
+    loader = LineLoader(text)
+    try:
+        loader.data = loader.get_single_data()
+    finally:
+        loader.dispose()
+    return loader
+
+
 def parse_yaml(text: str, source: str) -> tuple[Any, dict]:
     """(data, lines) of a YAML document; raises CaseError naming ``source``."""
-    loader = None
     try:
-        loader = LineLoader(text)
-        data = loader.get_single_data()
+        loader = _load(text)
     except yaml.YAMLError as exc:
         raise CaseError(f"YAML syntax error in {source}, {_yaml_problem(exc, text)}") from None
     except _TooLarge:
         raise CaseError(f"{source} expands to more than {MAX_VALUES:,} values (YAML anchors and aliases "
                         "repeated within each other): a case file holds a few hundred; remove the aliases") from None
-    finally:
-        if loader is not None:
-            loader.dispose()
     if loader.duplicates:
         rows = [
             f"  - '{format_path(p)}' is given twice, on lines {a} and {b}"
             for p, a, b in loader.duplicates
         ]
         raise CaseError(f"Invalid case {source}: duplicate keys\n" + "\n".join(rows))
-    return data, loader.lines
+    return loader.data, loader.lines
 
 
 #: The largest case file read (bytes); real ones are a few kB.
@@ -201,17 +208,13 @@ def parse_override(text: str) -> tuple[list[str], Any]:
             f"bad --set {text!r}: expected KEY=VALUE with a dotted KEY, "
             "e.g. --set time.end=2 or --set initial.0.height=3"
         )
-    loader = LineLoader(raw) if raw.strip() else None
     try:
-        value = loader.get_single_data() if loader is not None else None
+        value = _load(raw).data if raw.strip() else None
     except yaml.YAMLError as exc:
         raise CaseError(f"bad --set {text}: the value is not valid YAML: {_yaml_problem(exc, raw)}") from None
     except _TooLarge:
         raise CaseError(f"bad --set {text[:80]}...: the value expands to more than {MAX_VALUES:,} values "
                         "(YAML aliases)") from None
-    finally:
-        if loader is not None:
-            loader.dispose()
     return [p.strip() for p in parts], value
 
 
