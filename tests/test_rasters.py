@@ -143,6 +143,7 @@ def test_written_rasters_georeference_nodata_and_descriptions(tmp_path):
     names = sorted(p.name for p in paths)
     assert names == sorted(["max_flow_depth.tif", "max_flow_depth_solid.tif", "max_flow_depth_fluid.tif",
                             "max_velocity.tif", "max_pressure.tif", "max_pressure_solid.tif",
+                            "max_specific_discharge.tif", "max_momentum_flux.tif",
                             "max_pressure_fluid.tif", "arrival_time.tif", "release_thickness.tif",
                             "deposit_thickness.tif", "deposit_thickness_solid.tif"])
     assert not list((tmp_path / "out").glob("*.tmp"))
@@ -152,7 +153,8 @@ def test_written_rasters_georeference_nodata_and_descriptions(tmp_path):
         with rasterio.open(p) as src:
             assert src.transform == grid.transform and src.crs == CRS.from_wkt(grid.crs)
             assert src.nodata == NODATA and src.dtypes[0] == "float32"
-            assert src.units[0] in ("m", "m/s", "Pa", "s") and f"({src.units[0]})" in src.descriptions[0]
+            assert src.units[0] in ("m", "m/s", "Pa", "s", "m^2/s", "m^3/s^2")
+            assert f"({src.units[0]})" in src.descriptions[0]
             a = src.read(1)
         if p.name.startswith(("max_", "arrival")):
             assert np.array_equal(a == NODATA, ~reached), p.name
@@ -164,7 +166,8 @@ def test_written_rasters_georeference_nodata_and_descriptions(tmp_path):
     acc1.set_final({"solid": sol}, deposit_speed=5.0)
     names1 = sorted(p.name for p in acc1.write(tmp_path / "one"))
     assert names1 == sorted(["max_flow_depth.tif", "max_velocity.tif", "max_pressure.tif", "arrival_time.tif",
-                             "release_thickness.tif", "deposit_thickness.tif"])
+                             "max_specific_discharge.tif", "max_momentum_flux.tif", "release_thickness.tif",
+                             "deposit_thickness.tif"])
 
 
 def test_deposit_volume_and_summary(tmp_path):
@@ -250,6 +253,22 @@ def test_max_fields_uniform_layer_and_bounds():
     v = acc2.max_v[acc2.max_h >= 0.01]
     assert v.min() >= sol["speed"].min() * (1 - 1e-12) and v.max() <= sol["speed"].max() * (1 + 1e-12)
     assert v.max() - v.min() > 0.5
+
+
+def test_discharge_and_momentum_flux_are_maxima_of_one_step():
+    """h v and h v^2 are taken per step, not from max h and max v (issue 14):
+    a layer 2 m deep at 1 m/s, then 0.5 m deep at 3 m/s. Core cells: max h v
+    = max(2, 1.5) = 2 m^2/s and max h v^2 = max(2, 4.5) = 4.5 m^3/s^2, where
+    max h x max v would give 6 and 18."""
+    grid = flat(30, 30, 1.0)
+    acc = RasterAccumulator(grid, RHO, threshold=0.01)
+    acc.update(0.0, {"solid": lattice((5.0, 25.0), (5.0, 25.0), 0.5, 2.0, speed=1.0)})
+    acc.update(1.0, {"solid": lattice((5.0, 25.0), (5.0, 25.0), 0.5, 0.5, speed=3.0)})
+    core = (slice(8, 22), slice(8, 22))
+    assert np.allclose(acc.max_hv[core], 2.0, rtol=1e-12) and np.allclose(acc.max_hv2[core], 4.5, rtol=1e-12)
+    assert np.allclose(acc.max_h[core] * acc.max_v[core], 6.0, rtol=1e-12)
+    names = acc.rasters()
+    assert names["max_momentum_flux"][2] == "m^3/s^2" and names["max_specific_discharge"][2] == "m^2/s"
 
 
 def test_regrid_keeps_values_in_place():

@@ -72,9 +72,12 @@ def write_band(path, grid, values, description: str, units: str, nodata: float =
 
 
 @njit(cache=True)
-def _update_maxima(S, rho, area, t, thr, bbox, max_h, max_ha, max_v, max_p, max_pa, arrival):
+def _update_maxima(S, rho, area, t, thr, bbox, max_h, max_ha, max_v, max_p, max_pa, arrival, max_hv, max_hv2):
     """Fold one step's grid sums S (na, 2, ny, nx), S[a, 0] = M_a, S[a, 1] = K_a,
-    into the maxima inside ``bbox`` and zero S there again for the next step."""
+    into the maxima inside ``bbox`` and zero S there again for the next step.
+    ``max_hv`` and ``max_hv2``: the specific discharge h v and the momentum
+    flux h v^2 of the same step (their maxima are not the products of the
+    maxima of h and v, which may come at different times)."""
     na = S.shape[0]
     M = S[:, 0]
     K = S[:, 1]
@@ -100,6 +103,10 @@ def _update_maxima(S, rho, area, t, thr, bbox, max_h, max_ha, max_v, max_p, max_
                     v = math.sqrt(rk / rm)
                     if v > max_v[i, j]:
                         max_v[i, j] = v
+                    if h * v > max_hv[i, j]:
+                        max_hv[i, j] = h * v
+                    if h * v * v > max_hv2[i, j]:
+                        max_hv2[i, j] = h * v * v
                 pm = rk / m
                 if pm > max_p[i, j]:
                     max_p[i, j] = pm
@@ -151,6 +158,8 @@ class RasterAccumulator:
         self.max_v = np.zeros((ny, nx))
         self.max_p = np.zeros((ny, nx))
         self.max_pa = np.zeros((na, ny, nx))
+        self.max_hv = np.zeros((ny, nx))
+        self.max_hv2 = np.zeros((ny, nx))
         self.arrival = np.full((ny, nx), np.nan)
         self.release = None  # (na, ny, nx) volumes / area, m
         self.deposit = None
@@ -193,7 +202,8 @@ class RasterAccumulator:
         bbox = self._splat(phases, speeds=True)
         if bbox[1] >= bbox[0]:
             _update_maxima(self._S, self.rho, self.area, float(t), self.threshold, bbox, self.max_h,
-                           self.max_ha, self.max_v, self.max_p, self.max_pa, self.arrival)
+                           self.max_ha, self.max_v, self.max_p, self.max_pa, self.arrival, self.max_hv,
+                           self.max_hv2)
 
     def _thickness(self, phases, select=None):
         self._splat(phases, speeds=False, select=select)
@@ -222,8 +232,8 @@ class RasterAccumulator:
         Arrival time pads with NaN, maxima and thicknesses with 0."""
         check_regrid(self.grid, new_grid, row_offset, col_offset)
         shape = grid_params(new_grid)[3:]
-        old = {k: getattr(self, k) for k in ("max_h", "max_ha", "max_v", "max_p", "max_pa", "arrival",
-                                               "release", "deposit")}
+        old = {k: getattr(self, k) for k in ("max_h", "max_ha", "max_v", "max_p", "max_pa", "max_hv", "max_hv2",
+                                               "arrival", "release", "deposit")}
         self._alloc(new_grid)
         for k, a in old.items():
             if a is not None:
@@ -259,6 +269,10 @@ class RasterAccumulator:
             f"mass-weighted RMS speed sqrt(sum rho V w s^2 / sum rho V w); {never}")
         put("max_pressure", flow(self.max_p), "maximum pressure", "Pa",
             f"mixture rho v^2 = sum_a rho_a sum V w s^2 / sum_a sum V w; {never}")
+        put("max_specific_discharge", flow(self.max_hv), "maximum specific discharge", "m^2/s",
+            f"h v of one step, h the flow depth and v the mass-weighted RMS speed; {never}")
+        put("max_momentum_flux", flow(self.max_hv2), "maximum momentum flux", "m^3/s^2",
+            f"h v^2 of one step (times the density: the impact force per metre of obstacle width); {never}")
         put("arrival_time", self.arrival.copy(), "arrival time", "s",
             f"first time the flow depth reached {self.threshold:g} m; NODATA: never")
         if multi:
