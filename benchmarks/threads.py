@@ -1,6 +1,6 @@
 """When a second thread pays: whole runs on one thread against two, from a
 few hundred particles up, in 1D and 2D, one and two phases. This sets the
-engine's automatic choice (engine.SERIAL_BELOW, ``numerics.threads: 0``).
+engine's automatic choice (run_loop.SERIAL_BELOW, ``numerics.threads: 0``).
 
     python benchmarks/threads.py [--repeats 3]
 

@@ -309,7 +309,7 @@ def _run(loaded: LoadedCase, out: pathlib.Path, setup, progress: bool, warnings=
 
 def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) -> RunResult:
     """The run inside its prepared staging folder (see _run)."""
-    from debrisflow import engine
+    from debrisflow import run_loop
     from debrisflow.io import SnapshotWriter
     from debrisflow.io.snapshots import OutputBusyError, OutputWriteError
     from debrisflow.logs import ProgressLog
@@ -317,7 +317,7 @@ def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) 
 
     case = loaded.case
     out = rundir.out
-    threads = engine.choose_threads(setup)
+    threads = run_loop.choose_threads(setup)
     attrs = root_attributes(loaded, threads)
     attrs["run_id"] = run_id
     if setup.release_top is not None:  # R: the origin of the fronts and travel distances on a DTM
@@ -338,7 +338,7 @@ def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) 
     try:
         try:
             with ProgressDisplay(enabled=progress, label=label) as display:
-                stats = engine.run(setup, observers=[sink, display, ProgressLog(label)])
+                stats = run_loop.run(setup, observers=[sink, display, ProgressLog(label)])
         except Exception as exc:  # noqa: BLE001 - a bug or a breakdown: mark the file, report it
             crashed = True
             if caused_by_ctrl_c(exc):  # outside the engine's loop (its set-up): the user's Ctrl-C
@@ -363,7 +363,7 @@ def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) 
         else:
             snap_path = writer.abort(stats)
     except BaseException as exc:
-        if not writer.closed:  # a Ctrl-C or an error outside engine.run
+        if not writer.closed:  # a Ctrl-C or an error outside run_loop.run
             status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
             try:
                 writer.abort(RunStats(status=status, message=f"{type(exc).__name__}: {exc}"

@@ -1,4 +1,5 @@
-"""The run loop: stages of one step, output callbacks, stop criteria.
+"""The engine: the particle state of one run and the stages of one step
+(the loop around it, its outputs and stop criteria: debrisflow/run_loop.py).
 
 One step from t^n (MODEL.md section 4, and where it does better):
 
@@ -30,9 +31,8 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import dataclass
-from typing import Dict, List, Optional
+from typing import Dict, Optional
 
-import numba
 import numpy as np
 
 from . import diagnostics as diag
@@ -46,8 +46,7 @@ from .numerics.energy_line import EnergyLine
 from .numerics.splitting import offsets, split, stretched
 from .numerics.surface import surface_speed, surface_terms, zero_non_finite
 from .numerics.walls import enforce, first_leak, make_ghosts, mirror_velocity
-from . import signals
-from .records import MonitorRow, RunStats, Snapshot, caused_by_ctrl_c
+from .records import MonitorRow, Snapshot
 from .setup import Setup
 
 NEWTON_TOL = 1e-8
@@ -900,192 +899,3 @@ class Engine:
                      "kinetic_energy": diag.kinetic_energy(self.vel[k], self.V[k], self.rho[k]),
                      "asleep": float(self.asleep[k].sum())}
         return MonitorRow(self.t, dt, self.step, self.kinetic_energy(), ph)
-
-
-def run(setup: Setup, observers: List = (), log=None) -> RunStats:
-    """Run a lowered case to its end (or rest), calling the observers.
-
-    Returns the statistics; ``status`` is complete | stopped_at_rest |
-    left_dtm (every particle of a phase ran off the DTM) | interrupted |
-    failed. A failure or Ctrl-C still emits the last good state
-    as a snapshot before returning.
-    """
-    previous_threads = numba.get_num_threads()
-    numba.set_num_threads(choose_threads(setup))
-    try:
-        return _run(setup, observers)
-    finally:
-        numba.set_num_threads(previous_threads)
-
-
-# particles (all phases): below these one thread, by dimension. Numba's threads wait
-# passively (debrisflow/__init__.py), so a parallel region costs a wake-up, which small
-# runs cannot repay. Measured (benchmarks/results/threads.md, 2026-12-16): two threads
-# against one 0.73-0.89 in 1D up to 2,000 particles (V5), 0.95 at 256 in 2D, 1.12 at 512,
-# 1.27-1.42 at 1,000-2,000 and 1.6-1.7 at 4,000-8,000. (4,000 in both until then.)
-SERIAL_BELOW = {1: 4000, 2: 500}
-
-
-def choose_threads(setup: Setup) -> int:
-    """numerics.threads if set, else one thread for small runs (SERIAL_BELOW) and all cores otherwise."""
-    pool = numba.config.NUMBA_NUM_THREADS
-    if setup.threads > 0:
-        return max(1, min(setup.threads, pool))
-    n = sum(p.n for p in setup.phases.values())
-    return 1 if n < SERIAL_BELOW[setup.dim] else pool
-
-
-def _run(setup: Setup, observers) -> RunStats:
-    eng = Engine(setup)
-    stats = RunStats(particles={k: p.n for k, p in setup.phases.items()})
-    if not eng.names:
-        stats.status, stats.message = "failed", "no particles: every region has zero height"
-        return stats
-
-    def emit(kind, *args):
-        for ob in observers:
-            fn = getattr(ob, kind, None)
-            if fn is not None:
-                fn(*args)
-
-    mismatch = eng.match_initial_heights()
-    note = ""
-    if mismatch > 1e-6:
-        note = (f"the initial heights of the surface-elevation regions match the surface to {mismatch:.2g} "
-                "(relative) only: a slope break of the bed at the particle scale; a lake at rest may move")
-    if setup.rasters:
-        from .io.rasters import RasterAccumulator
-
-        eng.rasters = RasterAccumulator(setup.terrain.terrain, eng.rho, setup.front_threshold)
-        eng.rasters.erosion = eng.erosion
-        eng.rasters.set_release(eng.grid_phases(), setup.release_input)
-        stats.outputs["rasters"] = eng.rasters
-    eng.clock = clk = StageClock()  # the loop only (not the set-up above)
-    t0 = _time.perf_counter()
-    snaps = list(setup.snapshot_times)
-    isnap = 0
-    next_mon = 0.0
-    ke_peak = 0.0
-    ev = None
-    try:
-        while True:
-            signals.check()  # an interrupt whose exception was lost in a callback (debrisflow/signals.py)
-            ev = eng.evaluate(eng.pos, eng.vel)
-            if setup.split_enabled:
-                done = eng.split_stretched(ev)
-                if done:
-                    for k, m in done.items():
-                        stats.splits[k] = stats.splits.get(k, 0) + m
-                    ev = eng.evaluate(eng.pos, eng.vel)
-            clk.start()
-            eng.check_energy(ev)
-            eps_t = 1e-9 * max(1.0, setup.t_end)
-            if isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t:
-                emit("on_snapshot", eng.snapshot(ev))
-                while isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t:
-                    isnap += 1
-            dt = min(eng.dt_cfl(ev), setup.dt_max)
-            if eng.t >= next_mon - eps_t or eng.t >= setup.t_end - eps_t:
-                emit("on_monitor", eng.monitor(ev, dt))
-                next_mon = eng.t + setup.monitor_interval
-            ke = eng.kinetic_energy() if setup.stop_ke_fraction > 0 else 0.0
-            ke_peak = max(ke_peak, ke)
-            clk.lap("output")
-            if eng.t >= setup.t_end - eps_t:
-                stats.status = "complete"
-                break
-            if (setup.stop_ke_fraction > 0 and eng.t >= setup.stop_min_time and ke_peak > 0
-                    and ke <= setup.stop_ke_fraction * ke_peak and eng.step > 0
-                    and eng.max_speed(ev, setup.stop_min_height) <= setup.stop_max_speed):
-                stats.status = "stopped_at_rest"
-                stats.message = (f"flow at rest at t = {eng.t:.4g} s: kinetic energy {ke:.3g} J below "
-                                 f"{setup.stop_ke_fraction:g} of its peak {ke_peak:.3g} J and no particle "
-                                 + (f"deeper than {setup.stop_min_height:g} m " if setup.stop_min_height > 0 else "")
-                                 + f"faster than {setup.stop_max_speed:g} m/s")
-                if isnap == 0 or snaps[isnap - 1] < eng.t - eps_t:
-                    emit("on_snapshot", eng.snapshot(ev))
-                emit("on_monitor", eng.monitor(ev, dt))
-                break
-            if eng.step >= setup.max_steps:
-                stats.status = "failed"
-                stats.message = f"reached time.max_steps = {setup.max_steps} at t = {eng.t:.6g} s"
-                emit("on_snapshot", eng.snapshot(ev))
-                break
-            if dt < setup.dt_min:
-                raise RunFailed(f"time step collapsed to {dt:.3g} s (< numerics.dt_min = {setup.dt_min:g} s) "
-                                f"at t = {eng.t:.6g} s")
-            target = snaps[isnap] if isnap < len(snaps) else setup.t_end
-            if eng.t + dt > target - eps_t:
-                dt = target - eng.t
-            elif eng.t + 1.5 * dt > target:
-                dt = 0.5 * (target - eng.t)
-            eng.advance(ev, dt)
-            if eng.metric:
-                clk.start()
-                shift = eng.follow_terrain()
-                if shift is not None:
-                    eng.regrid(shift)
-                if eng.erosion is not None:
-                    eng.erode(dt)
-                clk.lap("terrain")
-                if eng.rasters is not None:
-                    eng.rasters.update(eng.t, eng.grid_phases())
-                clk.lap("output")
-            stats.dt_min = min(stats.dt_min, dt)
-            stats.dt_max = max(stats.dt_max, dt)
-            clk.start()
-            emit("on_progress", eng.t, setup.t_end, dt, eng.step, sum(eng.V[k].size for k in eng.names))
-            clk.lap("output")
-    except KeyboardInterrupt:
-        signals.acknowledge()
-        stats.status, stats.message = "interrupted", f"interrupted ({signals.describe(signals.received())}) at t = {eng.t:.6g} s"
-        _emit_last(eng, emit)
-    except RunFailed as exc:
-        stats.status, stats.message = "failed", str(exc)
-        _emit_last(eng, emit)
-    except LeftDTM as exc:
-        stats.status, stats.message = "left_dtm", str(exc)
-        _emit_last(eng, emit)
-    except OSError as exc:  # an observer cannot write (a full disk, a file-size limit): nothing more is written
-        stats.status, stats.message = "failed", exc.strerror or str(exc)
-    except Exception as exc:
-        if not caused_by_ctrl_c(exc):  # a Ctrl-C re-raised by Numba as a SystemError is still a Ctrl-C
-            raise
-        signals.acknowledge()
-        stats.status, stats.message = "interrupted", f"interrupted ({signals.describe(signals.received())}) at t = {eng.t:.6g} s"
-        _emit_last(eng, emit)
-    if eng.rasters is not None:
-        eng.rasters.set_final(eng.grid_phases(), setup.deposit_speed)
-    if eng.erosion is not None:
-        stats.eroded_volume = {k: float(eng.erosion.eroded_volume.get(k, 0.0)) for k in eng.names}
-    stats.stage_times = dict(clk.total)
-    stats.end_time = eng.t
-    stats.steps = eng.step
-    stats.wall_time = _time.perf_counter() - t0
-    stats.removed = {k: eng.removed.get(k, 0) for k in eng.names}
-    stats.particle_steps, stats.asleep_particle_steps, stats.woken = eng.particle_steps, eng.slept, eng.woken
-    stats.removed_volume = {k: eng.removed_volume.get(k, 0.0) for k in eng.names}
-    if eng.energy is not None:
-        stats.energy = eng.energy.as_dict()
-    if any(stats.removed.values()):
-        stats.message = (stats.message + "; " if stats.message else "") + "left the DTM or reached NODATA: " + ", ".join(
-            f"{stats.removed[k]} {k} particles ({stats.removed_volume[k]:.4g} m^3)" for k in eng.names if stats.removed[k])
-    if stats.splits:
-        stats.message = (stats.message + "; " if stats.message else "") + "split " + ", ".join(
-            f"{m} {k} particles" for k, m in stats.splits.items())
-    if eng.slept:
-        stats.message = (stats.message + "; " if stats.message else "") + (
-            f"{eng.slept / max(eng.particle_steps, 1):.0%} of the particle-steps skipped asleep (deposit at rest)")
-    if eng.wall_hits:
-        stats.message = (stats.message + "; " if stats.message else "") + f"{eng.wall_hits} wall crossings corrected"
-    if note:
-        stats.message = (stats.message + "; " if stats.message else "") + note
-    return stats
-
-
-def _emit_last(eng: Engine, emit) -> None:
-    """Emit the last good state (the one at the start of the failed step)."""
-    try:
-        emit("on_snapshot", eng.snapshot(eng.evaluate(eng.pos, eng.vel)))
-    except Exception:  # the state itself is broken: nothing good left to write
-        pass

@@ -1,7 +1,7 @@
 """A terminal progress bar for a running simulation (an engine observer).
 
     with ProgressDisplay() as progress:
-        engine.run(observers=[progress])
+        run_loop.run(setup, observers=[progress])
 
 It shows simulated time / end time, the time step, the number of particles,
 steps per second and particle updates per second, redrawn at most four times

@@ -1,7 +1,7 @@
 """debrisflow.api: run_case and postprocess around the engine (small, fast runs).
 
 The engine itself is exercised with the template case cut to a few steps; the
-failure paths replace ``engine.run`` or the report builder with stand-ins.
+failure paths replace ``run_loop.run`` or the report builder with stand-ins.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 import debrisflow
 from debrisflow import api
 from debrisflow import engine as engine_module
+from debrisflow import run_loop
 from debrisflow.cli import app
 from debrisflow.config import templates
 from debrisflow.io import open_results
@@ -100,7 +101,7 @@ def test_thread_count_is_restored(case_file, tmp_path):
 
 # ------------------------------------------------------------- failure paths
 def fake_run(status=None, raises=None):
-    """A stand-in for engine.run that emits one snapshot and a monitor row of
+    """A stand-in for run_loop.run that emits one snapshot and a monitor row of
     the real engine, then returns ``status`` or raises ``raises``."""
     real = engine_module.Engine
 
@@ -120,7 +121,7 @@ def fake_run(status=None, raises=None):
 
 
 def test_interrupted_run_marks_the_file_and_reraises(case_file, tmp_path, monkeypatch):
-    monkeypatch.setattr(engine_module, "run", fake_run("interrupted"))
+    monkeypatch.setattr(run_loop, "run", fake_run("interrupted"))
     with pytest.raises(KeyboardInterrupt):
         api.run_case(quick(case_file), output=tmp_path, progress=False)
     assert not (tmp_path / "snapshots.h5").exists()
@@ -129,7 +130,7 @@ def test_interrupted_run_marks_the_file_and_reraises(case_file, tmp_path, monkey
 
 
 def test_ctrl_c_outside_the_engine_loop_marks_the_file(case_file, tmp_path, monkeypatch):
-    monkeypatch.setattr(engine_module, "run", fake_run(raises=KeyboardInterrupt()))
+    monkeypatch.setattr(run_loop, "run", fake_run(raises=KeyboardInterrupt()))
     with pytest.raises(KeyboardInterrupt):
         api.run_case(quick(case_file), output=tmp_path, progress=False)
     res = open_results(tmp_path)
@@ -138,7 +139,7 @@ def test_ctrl_c_outside_the_engine_loop_marks_the_file(case_file, tmp_path, monk
 
 def test_an_earlier_complete_result_survives_a_failed_run(case_file, tmp_path, monkeypatch):
     api.run_case(quick(case_file), output=tmp_path, progress=False)
-    monkeypatch.setattr(engine_module, "run", fake_run(raises=RuntimeError("boom")))
+    monkeypatch.setattr(run_loop, "run", fake_run(raises=RuntimeError("boom")))
     result = api.run_case(quick(case_file), output=tmp_path, progress=False)
     assert result.status == "failed" and "RuntimeError: boom" in result.message
     assert result.snapshots_path.name == "snapshots.partial.h5"
@@ -149,7 +150,7 @@ def test_an_earlier_complete_result_survives_a_failed_run(case_file, tmp_path, m
 
 
 def test_engine_failure_status_aborts(case_file, tmp_path, monkeypatch):
-    monkeypatch.setattr(engine_module, "run", fake_run("failed"))
+    monkeypatch.setattr(run_loop, "run", fake_run("failed"))
     result = api.run_case(quick(case_file), output=tmp_path, progress=False)
     assert result.status == "failed" and not (tmp_path / "snapshots.h5").exists()
     assert open_results(tmp_path).status == "failed"

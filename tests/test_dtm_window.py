@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from debrisflow.config.schema import Case
-from debrisflow.engine import run
+from debrisflow.run_loop import run
 from debrisflow.setup import lower
 from debrisflow.terrain import generated, inclined_plane, write_geotiff
 from debrisflow.verification.runner import MemoryRun, _Keep

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import List
 
 from ..config.schema import Case
-from ..engine import run
+from ..run_loop import run
 from ..records import MonitorRow, RunStats, Snapshot
 from ..setup import lower
 
