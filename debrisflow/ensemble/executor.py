@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 from dataclasses import dataclass, field
 from typing import Dict, Optional
 
@@ -117,6 +118,14 @@ class Executor:
                 except Exception:  # noqa: BLE001 - shutting down; a dead cluster has nothing to close
                     pass
         self.client = self.cluster = None
+
+    def close_in_background(self) -> threading.Thread:
+        """Start :meth:`close` in a thread and return it (join it before the
+        process ends): the cluster's shutdown, most of a second of waiting for
+        the worker processes to end, overlaps the client's products."""
+        closing = threading.Thread(target=self.close, name="debrisflow-cluster-close")
+        closing.start()
+        return closing
 
 
 def ignore_interrupts() -> None:

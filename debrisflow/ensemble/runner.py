@@ -148,7 +148,7 @@ def run_ensemble(path: os.PathLike, output: Optional[os.PathLike] = None, *, job
     write_members_csv(out, members, rows)
     cores = cores or available_cores()
     address = scheduler_address(scheduler)
-    executor = None
+    executor = closing = None
     if todo:
         workers = jobs or default_workers(cores)
         executor = Executor(scheduler=address, workers=min(workers, len(todo)), cores=cores)
@@ -163,6 +163,7 @@ def run_ensemble(path: os.PathLike, output: Optional[os.PathLike] = None, *, job
                 on_start(f"{len(members)} member(s): {len(todo)} to run on {res.executor}, "
                          f"{len(members) - len(todo)} resumed; writing to {out}")
             _run_members(ens, todo, members, executor, out, rows, products, emit)
+            closing = executor.close_in_background()
         except KeyboardInterrupt:
             res.interrupted = True
             executor.close()
@@ -174,10 +175,15 @@ def run_ensemble(path: os.PathLike, output: Optional[os.PathLike] = None, *, job
             res.wall_s = time.perf_counter() - t0
             raise
         finally:
-            executor.close()
+            if closing is None:
+                executor.close()
     res.rows = [rows[m.id] for m in members]
     write_members_csv(out, members, rows)
-    res.products = products.finish(res.rows, executor=res.executor, wall_s=time.perf_counter() - t0)
+    try:
+        res.products = products.finish(res.rows, executor=res.executor, wall_s=time.perf_counter() - t0)
+    finally:
+        if closing is not None:  # the cluster went down while the products were made
+            closing.join()
     write_members_csv(out, members, rows)  # with the calibration rank
     res.wall_s = time.perf_counter() - t0
     return res
