@@ -314,13 +314,14 @@ def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) 
     """The run inside its prepared staging folder (see _run)."""
     from debrisflow import run_loop
     from debrisflow.io import SnapshotWriter
+    from debrisflow.threads import first_choice
     from debrisflow.io.snapshots import OutputBusyError, OutputWriteError
     from debrisflow.logs import ProgressLog
     from debrisflow.progress import ProgressDisplay
 
     case = loaded.case
     out = rundir.out
-    threads = run_loop.choose_threads(setup)
+    threads = first_choice(setup)
     attrs = root_attributes(loaded, threads)
     attrs["run_id"] = run_id
     if setup.release_top is not None:  # R: the origin of the fronts and travel distances on a DTM
@@ -331,9 +332,10 @@ def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) 
         raise CaseError(str(exc)) from None
     except OSError as exc:
         raise CaseError(f"cannot write in {rundir.stage}: {exc.strerror or exc}") from None
-    log.info("%s particles (%s), %d thread(s), to t = %g s",
+    log.info("%s particles (%s), %s, to t = %g s",
              f"{sum(p.n for p in setup.phases.values()):,}", ", ".join(f"{p.n:,} {k}" for k, p in setup.phases.items()),
-             threads, setup.t_end)
+             f"{threads} thread(s)" if setup.threads > 0 else f"threads automatic (starting on {threads})",
+             setup.t_end)
 
     sink = writer if case.output.snapshots else _EndpointSnapshots(writer)
     label = case.title or loaded.path.stem

@@ -68,6 +68,7 @@ class RunStats:
     eroded_volume: Dict[str, float] = field(default_factory=dict)  # bed entrained into each phase (m^3)
     splits: Dict[str, int] = field(default_factory=dict)  # particles split in two (2D stretched fronts)
     stage_times: Dict[str, float] = field(default_factory=dict)  # wall time per stage of the loop (s)
+    threads: dict = field(default_factory=dict)  # Numba threads: steps on each count, the automatic choice's trials
     particle_steps: int = 0  # particles times steps, all phases
     asleep_particle_steps: int = 0  # of which skipped asleep (numerics.sleeping)
     woken: int = 0  # sleepers woken by motion near them
@@ -89,6 +90,7 @@ class RunStats:
             "eroded_volume": dict(self.eroded_volume),
             "splits": dict(self.splits),
             "stage_times": dict(self.stage_times),
+            "threads": dict(self.threads),
             "particle_steps": self.particle_steps,
             "asleep_particle_steps": self.asleep_particle_steps,
             "woken": self.woken,

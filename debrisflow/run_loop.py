@@ -17,6 +17,7 @@ from . import signals
 from .engine import Engine, LeftDTM, RunFailed, StageClock
 from .records import RunStats, caused_by_ctrl_c
 from .setup import Setup
+from .threads import ThreadTuner, first_choice
 
 
 def run(setup: Setup, observers: List = (), log=None) -> RunStats:
@@ -28,28 +29,11 @@ def run(setup: Setup, observers: List = (), log=None) -> RunStats:
     as a snapshot before returning.
     """
     previous_threads = numba.get_num_threads()
-    numba.set_num_threads(choose_threads(setup))
+    numba.set_num_threads(first_choice(setup))
     try:
         return _run(setup, observers)
     finally:
         numba.set_num_threads(previous_threads)
-
-
-# particles (all phases): below these one thread, by dimension. Numba's threads wait
-# passively (debrisflow/__init__.py), so a parallel region costs a wake-up, which small
-# runs cannot repay. Measured (benchmarks/results/threads.md, 2026-12-16): two threads
-# against one 0.73-0.89 in 1D up to 2,000 particles (V5), 0.95 at 256 in 2D, 1.12 at 512,
-# 1.27-1.42 at 1,000-2,000 and 1.6-1.7 at 4,000-8,000. (4,000 in both until then.)
-SERIAL_BELOW = {1: 4000, 2: 500}
-
-
-def choose_threads(setup: Setup) -> int:
-    """numerics.threads if set, else one thread for small runs (SERIAL_BELOW) and all cores otherwise."""
-    pool = numba.config.NUMBA_NUM_THREADS
-    if setup.threads > 0:
-        return max(1, min(setup.threads, pool))
-    n = sum(p.n for p in setup.phases.values())
-    return 1 if n < SERIAL_BELOW[setup.dim] else pool
 
 
 def _run(setup: Setup, observers) -> RunStats:
@@ -78,7 +62,8 @@ def _run(setup: Setup, observers) -> RunStats:
         eng.rasters.set_release(eng.grid_phases(), setup.release_input)
         stats.outputs["rasters"] = eng.rasters
     eng.clock = clk = StageClock()  # the loop only (not the set-up above)
-    t0 = _time.perf_counter()
+    tuner = ThreadTuner.for_run(setup)  # automatic threads: the faster of one and all, measured
+    t0 = t_step = _time.perf_counter()
     snaps = list(setup.snapshot_times)
     isnap = 0
     next_mon = 0.0
@@ -97,7 +82,8 @@ def _run(setup: Setup, observers) -> RunStats:
             clk.start()
             eng.check_energy(ev)
             eps_t = 1e-9 * max(1.0, setup.t_end)
-            if isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t:
+            wrote = isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t
+            if wrote:
                 emit("on_snapshot", eng.snapshot(ev))
                 while isnap < len(snaps) and eng.t >= snaps[isnap] - eps_t:
                     isnap += 1
@@ -151,8 +137,14 @@ def _run(setup: Setup, observers) -> RunStats:
             stats.dt_min = min(stats.dt_min, dt)
             stats.dt_max = max(stats.dt_max, dt)
             clk.start()
-            emit("on_progress", eng.t, setup.t_end, dt, eng.step, sum(eng.V[k].size for k in eng.names))
+            n_now = sum(eng.V[k].size for k in eng.names)
+            emit("on_progress", eng.t, setup.t_end, dt, eng.step, n_now)
             clk.lap("output")
+            if tuner is not None:
+                now = _time.perf_counter()
+                tuner.step(now - t_step, n_now, eng.step, timed=not wrote,
+                           remaining=(setup.t_end - eng.t) / dt if dt > 0 else 0.0)
+                t_step = now
     except KeyboardInterrupt:
         signals.acknowledge()
         stats.status, stats.message = "interrupted", f"interrupted ({signals.describe(signals.received())}) at t = {eng.t:.6g} s"
@@ -176,6 +168,8 @@ def _run(setup: Setup, observers) -> RunStats:
     if eng.erosion is not None:
         stats.eroded_volume = {k: float(eng.erosion.eroded_volume.get(k, 0.0)) for k in eng.names}
     stats.stage_times = dict(clk.total)
+    stats.threads = tuner.as_dict() if tuner is not None else {"steps_on": {str(numba.get_num_threads()): eng.step},
+                                                               "trials": []}
     stats.end_time = eng.t
     stats.steps = eng.step
     stats.wall_time = _time.perf_counter() - t0

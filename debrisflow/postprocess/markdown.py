@@ -102,6 +102,8 @@ def render_markdown(report: dict) -> str:
                 ["Steps", _f(run.get("steps"))],
                 ["dt min / max (s)", f"{_f(run.get('dt_min_s'))} / {_f(run.get('dt_max_s'))}"],
                 ["Wall time (s)", _f(run.get("wall_time_s"), 4)],
+                ["Steps on 1, 2, ... threads", ", ".join(f"{v} on {k}" for k, v in
+                                                         run.get("steps_on_threads", {}).items()) or "–"],
                 ["Particles", parts or "–"],
                 ["Removed particles", removed or "–"],
             ] + [

@@ -312,6 +312,7 @@ def _run_stats(stats: Optional[dict], warnings: List[str]) -> Optional[dict]:
         "dt_min_s": stats.get("dt_min"),
         "dt_max_s": stats.get("dt_max"),
         "wall_time_s": stats.get("wall_time"),
+        "steps_on_threads": (stats.get("threads") or {}).get("steps_on", {}),
         "particles": stats.get("particles", {}),
         "removed": stats.get("removed", {}),
         "removed_volume": stats.get("removed_volume", {}),
