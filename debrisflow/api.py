@@ -453,7 +453,7 @@ def _terrain_outputs(folder: pathlib.Path, setup, stats: RunStats, snap_path: pa
             t = setup.terrain
             write_band(rasters / "elevation.tif", t.terrain, t.z_original, "bed elevation of the DTM window "
                        "the run used, before any erosion", "m", tags=identity)
-            _hazard_outputs(folder, acc, identity)
+            _hazard_outputs(folder, acc, identity, setup.intensity)
         except Exception as exc:  # noqa: BLE001
             _log_failure(f"the rasters of {folder} failed")
             problems.append(f"rasters failed: {type(exc).__name__}: {exc}")
@@ -471,18 +471,20 @@ def _terrain_outputs(folder: pathlib.Path, setup, stats: RunStats, snap_path: pa
     return problems
 
 
-def _hazard_outputs(folder: pathlib.Path, acc, identity: dict) -> None:
-    """A DTM run's ``rasters/intensity_class.tif`` (the default intensity
-    scheme, debrisflow/hazard/intensity.py, from its max depth and velocity)
-    and ``outlines.gpkg``: layers ``inundated`` (max flow depth >= the
+def _hazard_outputs(folder: pathlib.Path, acc, identity: dict, scheme) -> None:
+    """A DTM run's ``rasters/intensity_class.tif`` (``scheme``, the case's
+    output.intensity, from its max depth, velocity, h v and pressure; none if
+    None) and ``outlines.gpkg``: layers ``inundated`` (max flow depth >= the
     threshold) and ``deposit`` (deposit thickness >= the threshold)."""
-    from debrisflow.hazard.intensity import DEFAULT_SCHEME, classify, write_intensity
+    from debrisflow.hazard.intensity import classify, write_intensity
     from debrisflow.hazard.outlines import write_outlines
 
     r = acc.rasters()
-    depth, speed = r["max_flow_depth"][0], r["max_velocity"][0]
-    write_intensity(folder / "rasters" / "intensity_class.tif", acc.grid,
-                    classify(DEFAULT_SCHEME, depth, max_velocity=speed), DEFAULT_SCHEME, tags=identity)
+    depth = r["max_flow_depth"][0]
+    if scheme is not None:
+        classes = classify(scheme, depth, max_velocity=r["max_velocity"][0], max_hv=r["max_specific_discharge"][0],
+                           max_pressure_pa=r["max_pressure"][0])
+        write_intensity(folder / "rasters" / "intensity_class.tif", acc.grid, classes, scheme, tags=identity)
     thr = acc.threshold
     layers = {"inundated": np.nan_to_num(depth, nan=0.0) >= thr}
     own = {"inundated": {"definition": f"max flow depth >= {thr:g} m"}}

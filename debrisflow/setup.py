@@ -104,6 +104,7 @@ class Setup:
     release_input: Optional[np.ndarray] = None  # (2, ny, nx): solid, fluid input thickness (m) on the window
     erosion: Optional[object] = None  # erosion state on the DTM grid, None when off
     rasters: bool = False
+    intensity: Optional[object] = None  # the IntensityScheme of rasters/intensity_class.tif (None: none)
     warnings: List[str] = field(default_factory=list)
 
     def to_map(self, pos: np.ndarray) -> np.ndarray:
@@ -371,5 +372,5 @@ def lower(case: S.Case, base_dir=".") -> Setup:
                                  warnings) if window is not None else None),
         release_top=(TS.release_top(phases, release_input, window.terrain) if window is not None else None),
         release_input=release_input,
-        rasters=window is not None and out.rasters, warnings=warnings,
+        rasters=window is not None and out.rasters, intensity=out.intensity_scheme(), warnings=warnings,
     )

@@ -112,3 +112,36 @@ def test_write_intensity(tmp_path):
         assert src.read(1).tolist() == [[2, 1, 0], [1, 2, 1]]
         assert src.colormap(1)[2][:3] == (220, 0, 0)
     assert path.with_suffix(".qml").is_file()
+
+
+def test_a_runs_intensity_follows_its_case(tmp_path):
+    """output.intensity of a DTM case: the flood scheme gives the class raster
+    classify(swiss_flood_1997, max depth, max velocity, max h v) of the run's own
+    rasters, cell for cell, with the scheme named in its tags; null writes none.
+    (The Sham-Tseng-like case, 2 s, spacing 1 m.)"""
+    from pathlib import Path
+
+    import rasterio
+
+    from debrisflow import api
+
+    case = Path(__file__).resolve().parents[1] / "cases" / "terrain" / "sham_tseng_like.yaml"
+    quick = ["numerics.particle_spacing=1.0", "time.end=2", "output.plots=false", "numerics.threads=1"]
+    flood = api.run_case(api.load_case(case, quick + ["output.intensity=swiss_flood_1997"]), output=tmp_path / "a",
+                         progress=False)
+    assert flood.status == "complete"
+    r = tmp_path / "a" / "rasters"
+
+    def band(name):
+        with rasterio.open(r / f"{name}.tif") as src:
+            a = src.read(1, masked=True).astype(float)
+            return a.filled(np.nan)
+
+    want = classify(SWISS_FLOOD_1997, band("max_flow_depth"), band("max_velocity"), band("max_specific_discharge"))
+    with rasterio.open(r / "intensity_class.tif") as src:
+        got = src.read(1)
+        assert "swiss_flood_1997" in " ".join(list(src.tags().values()) + [src.descriptions[0] or ""])
+    assert np.array_equal(got, want) and set(np.unique(got)) >= {1, 2}
+    none = api.run_case(api.load_case(case, quick + ["output.intensity=null"]), output=tmp_path / "b", progress=False)
+    assert none.status == "complete" and not (tmp_path / "b" / "rasters" / "intensity_class.tif").exists()
+    assert (tmp_path / "b" / "rasters" / "max_flow_depth.tif").exists()

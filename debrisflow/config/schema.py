@@ -14,6 +14,7 @@ from typing import Annotated, Dict, List, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, StrictBool, StrictInt, Tag, ValidationInfo, field_validator, model_validator
 
+from ..hazard.intensity import DEFAULT_SCHEME, SCHEMES, IntensityScheme
 from .observed import Observed
 
 G_DEFAULT = 9.81
@@ -793,6 +794,25 @@ class Output(Strict):
         True, description="On a DTM bed, write the GeoTIFFs of rasters/ (maximum depth, velocity and "
         "pressure, arrival time, release and deposit thickness, erosion). Default true."
     )
+    intensity: Union[str, IntensityScheme, None] = Field(
+        DEFAULT_SCHEME.name,
+        description="On a DTM bed, the intensity classes of rasters/intensity_class.tif: the name of a built-in "
+        f"scheme ({', '.join(sorted(SCHEMES))}), a scheme of your own ({{name, reference, classes: [...]}}, "
+        "docs/hazard.md), or null for none. Default the Swiss guideline of 1997 for debris flows.",
+    )
+
+    @field_validator("intensity", mode="before")
+    @classmethod
+    def _intensity_scheme(cls, v):
+        if isinstance(v, str) and v not in SCHEMES:
+            raise ValueError(f"intensity: unknown scheme {v!r}; known: {', '.join(sorted(SCHEMES))}, a scheme "
+                             "{name, reference, classes} or null")
+        return v
+
+    def intensity_scheme(self) -> Optional[IntensityScheme]:
+        """The scheme of ``intensity`` (a built-in one by its name), None for none."""
+        return SCHEMES[self.intensity] if isinstance(self.intensity, str) else self.intensity
+
     observed_travel_angle_deg: Optional[float] = Field(
         None, gt=0.0, lt=90.0,
         description="An observed travel angle (deg), 0..90, printed in the report beside the computed one."
