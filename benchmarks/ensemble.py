@@ -20,8 +20,9 @@ Modes, all in this process (no command line), interleaved (each repeat runs
 every mode once, each into fresh empty output folders: nothing is resumed):
 
 * ``ensemble, jobs=1``: ``run_ensemble(file, out, jobs=1)``: a LocalCluster
-  of 1 worker, each member on 2 Numba threads (the default ``--jobs`` until
-  commit 7bd9bb2: one worker per two cores);
+  of 1 worker (the default ``--jobs`` until commit 7bd9bb2: one worker per
+  two cores), each member on 2 Numba threads until commit 96530ea, on its
+  automatic choice (debrisflow/threads.py) since;
 * ``ensemble, jobs=2``: 2 workers, one thread each (the default now: one
   worker per core);
 * ``batch, jobs=2, process pool``: ``debrisflow.batch.plan(case files,
@@ -30,9 +31,9 @@ every mode once, each into fresh empty output folders: nothing is resumed):
 * ``batch, jobs=2, Dask LocalCluster``: the same with ``executor="dask"``
   (DEBRISFLOW_BATCH_EXECUTOR=dask), where debrisflow.batch has it;
 * ``batch, jobs=1``: run_batch runs the cases in this process, one after
-  another, each on the threads it chooses (2 here);
+  another, each on the threads it chooses (automatic);
 * ``loop``: ``api.load_case`` + ``api.run_case`` per case file in this
-  process, automatic threads (2 here);
+  process, automatic threads;
 * ``loop, numerics.threads=1``: the same on one thread (the control: what one
   thread costs alone).
 
@@ -245,7 +246,7 @@ def batch_has_executors() -> bool:
     return "executor" in inspect.signature(run_batch).parameters
 
 
-ENS_1 = "ensemble, jobs=1 (LocalCluster: 1 worker, 2 threads)"
+ENS_1 = "ensemble, jobs=1 (LocalCluster: 1 worker)"
 ENS_2 = "ensemble, jobs=2 (LocalCluster: 2 workers, 1 thread each)"
 BATCH_2 = "batch, jobs=2, process pool (1 thread each)"
 BATCH_2D = "batch, jobs=2, Dask LocalCluster (1 thread each)"

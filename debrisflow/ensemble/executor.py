@@ -3,7 +3,8 @@
 * Default: a LocalCluster on this machine: ``workers`` worker processes of
   one task thread each (``--jobs``, default: one per core), each member on
   ``cores // workers`` Numba threads, as ``--jobs`` shares the cores in a
-  batch. A worker process keeps the engine it
+  batch (a single worker's members keep their automatic choice between one
+  thread and all cores, debrisflow/threads.py). A worker process keeps the engine it
   imported, so Numba's kernels load once per worker, not once per member.
 * ``--scheduler tcp://HOST:PORT`` (or ``DEBRISFLOW_SCHEDULER``): an existing
   cluster whose workers have debrisflow installed. The members' input files
@@ -77,12 +78,16 @@ class Executor:
             self.client.run(ignore_interrupts)
             logging.getLogger(__name__).info("Dask dashboard: %s", self.client.dashboard_link)
             self.local = True
-            self.threads = max(1, self.cores // self.workers)
+            share = max(1, self.cores // self.workers)
+            # a member with every core keeps numerics.threads 0: its run times one thread against all
+            # (debrisflow/threads.py); a smaller share is given as it is
+            self.threads = 0 if share >= self.cores else share
         return self
 
     def describe(self) -> str:
         if self.local:
-            return f"a LocalCluster of {self.workers} worker(s), {self.threads} thread(s) per member"
+            per = f"{self.threads} thread(s)" if self.threads else f"automatic threads (1 or {self.cores})"
+            return f"a LocalCluster of {self.workers} worker(s), {per} per member"
         return f"the Dask scheduler {self.scheduler} ({self.workers} worker(s))"
 
     def ship(self, files: Dict[str, str]) -> Optional[object]:
