@@ -80,6 +80,7 @@ class ThreadTuner:
         self.trials: List[dict] = []  # per trial: step, particles, {threads: mean step s}, chosen
         self._phase = "warmup"
         self._left = self.WARMUP
+        self._skip = 0  # steps of a trial's half not timed (the first after a switch)
         self._times: Dict[int, List[float]] = {}
         self._order: List[int] = []
         self._retry = self.RETRY
