@@ -18,6 +18,8 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from .config import schema as S
+from .config.bed import DtmBed, InclinedPlaneBed
+from .config.regions import PointWall, PolylineWall, Region
 from .numerics.kernels import KERNEL_IDS, SUPPORT, lattice_volume_factor
 from .physics import drag as D
 from .physics import friction as Fr
@@ -169,7 +171,7 @@ def _rings(center, radius, dx):
     return np.vstack(pts), np.concatenate(areas)
 
 
-def seed_region(reg: S.Region, dx: float):
+def seed_region(reg: Region, dx: float):
     """Lattice points (N x 2), their plan areas (N), and the height profile factor (N)."""
     s = reg.region
     if s.shape == "interval":
@@ -229,7 +231,7 @@ def lower(case: S.Case, base_dir=".") -> Setup:
     num = case.numerics
     g = case.gravity
     dx = num.particle_spacing
-    if isinstance(case.bed, S.InclinedPlaneBed):
+    if isinstance(case.bed, InclinedPlaneBed):
         th = math.radians(case.bed.angle_deg)
         a = math.radians(case.bed.direction_deg)
         sdir = np.array([math.cos(a), math.sin(a)]) if d == 2 else np.array([math.copysign(1.0, math.cos(a)), 0.0])
@@ -238,7 +240,7 @@ def lower(case: S.Case, base_dir=".") -> Setup:
     g_n = g * math.cos(th)
     g_t = g * math.sin(th) * sdir
     window, warnings = None, []
-    if isinstance(case.bed, S.DtmBed):  # per-particle geometry in the engine (numerics/surface.py)
+    if isinstance(case.bed, DtmBed):  # per-particle geometry in the engine (numerics/surface.py)
         from . import terrain_setup as TS
 
         window = TS.open_terrain(case.bed, Path(base_dir))
@@ -320,10 +322,10 @@ def lower(case: S.Case, base_dir=".") -> Setup:
         phases[name] = PhaseSetup(name, spec.density, np.ascontiguousarray(pos), np.ascontiguousarray(vel), V, h0, z0,
                                   tgt if np.isfinite(tgt).any() else None)
 
-    walls_1d = np.array([w.x for w in case.walls if isinstance(w, S.PointWall)], dtype=float)
+    walls_1d = np.array([w.x for w in case.walls if isinstance(w, PointWall)], dtype=float)
     segs = []
     for w in case.walls:
-        if isinstance(w, S.PolylineWall):
+        if isinstance(w, PolylineWall):
             pts = list(w.points) + ([w.points[0]] if w.closed else [])
             for p, q in zip(pts[:-1], pts[1:]):
                 segs.append([p[0], p[1], q[0], q[1]])

@@ -28,10 +28,12 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from .config import schema as S
+from .config.bed import DtmBed
+from .config.regions import Region
 from .terrain import Terrain, TerrainError, TerrainWindow, open_raster
 
 
-def open_terrain(bed: S.DtmBed, base_dir: Path) -> TerrainWindow:
+def open_terrain(bed: DtmBed, base_dir: Path) -> TerrainWindow:
     """The DTM of a case: a raster file (windowed if large) or a generated terrain."""
     if bed.file is not None:
         return TerrainWindow(path=_resolve(base_dir, bed.file), margin=bed.window_margin,
@@ -47,7 +49,7 @@ def open_terrain(bed: S.DtmBed, base_dir: Path) -> TerrainWindow:
     return TerrainWindow(terrain=t, margin=bed.window_margin)
 
 
-def bed_scale(bed: S.DtmBed, cell: float, support: float) -> float:
+def bed_scale(bed: DtmBed, cell: float, support: float) -> float:
     """The standard deviation (m) of the Gaussian that makes the flow-scale
     bed (terrain.Terrain.bed_sigma): ``bed.smoothing`` as given, or for
     'auto' the particles' kernel support radius at release (``support``),
@@ -65,7 +67,7 @@ def _resolve(base_dir: Path, p: str) -> Path:
 
 
 # ------------------------------------------------------------------ extents
-def region_bbox(reg: S.Region, i: int, base_dir: Path) -> Tuple[float, float, float, float]:
+def region_bbox(reg: Region, i: int, base_dir: Path) -> Tuple[float, float, float, float]:
     """(x_min, x_max, y_min, y_max) of a region's mass (m), before any raster is read."""
     s = reg.region
     if s.shape == "rectangle":
@@ -98,7 +100,7 @@ def region_bbox(reg: S.Region, i: int, base_dir: Path) -> Tuple[float, float, fl
 
 
 # ------------------------------------------------------------------ seeding
-def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_dir: Path,
+def seed_dtm_region(reg: Region, i: int, window: TerrainWindow, dx: float, base_dir: Path,
                     warnings: List[str], given: Optional[list] = None):
     """Lattice points of one region on the DTM.
 
@@ -161,7 +163,7 @@ def seed_dtm_region(reg: S.Region, i: int, window: TerrainWindow, dx: float, bas
     return pts, area, H_s, H_w, exact
 
 
-def _seed_polygons(reg: S.Region, i: int, t: Terrain, dx: float, base_dir: Path, warnings):
+def _seed_polygons(reg: Region, i: int, t: Terrain, dx: float, base_dir: Path, warnings):
     """Lattice points inside the polygons of a vector file (io/vectors.py), each
     with its feature's thickness h (the later feature where they overlap),
     split into the phases by the region's porosity or h_s : h_w."""
@@ -233,7 +235,7 @@ def _corner(t: Terrain):
     return t.x0 - 0.5 * t.dx, t.y0 + 0.5 * t.dx
 
 
-def _seed_raster(reg: S.Region, i: int, window: TerrainWindow, dx: float, base_dir: Path, warnings):
+def _seed_raster(reg: Region, i: int, window: TerrainWindow, dx: float, base_dir: Path, warnings):
     from .io.inputs import check_release, read_on_grid
 
     t = window.terrain

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from debrisflow.config import schema
+from debrisflow.config import bed, regions, schema
 from debrisflow.config.reference import DOC_PATH, render_reference
 
 
@@ -15,8 +15,8 @@ def test_committed_reference_is_current():
 
 def test_reference_covers_every_field_and_kind():
     text = render_reference()
-    for model in (schema.Case, schema.Numerics, schema.Time, schema.Output, schema.Region,
-                  schema.AndersonDrag, schema.DarcyDrag, schema.Disk, schema.PolylineWall):
+    for model in (schema.Case, schema.Numerics, schema.Time, schema.Output, regions.Region,
+                  schema.AndersonDrag, schema.DarcyDrag, regions.Disk, regions.PolylineWall, bed.DtmBed):
         for name, field in model.model_fields.items():
             assert f"| `{name}` |" in text
             assert field.description.replace("|", "\\|") in text

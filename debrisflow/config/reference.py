@@ -29,7 +29,7 @@ _SCALARS = {float: "number", int: "integer", bool: "boolean", str: "string"}
 _INTRO = """\
 # Case file reference
 
-<!-- Generated from debrisflow/config/schema.py by
+<!-- Generated from the schema (debrisflow/config/schema.py, bed.py, regions.py, observed.py) by
      `python -m debrisflow.config.reference --write`.
      Do not edit by hand: tests/test_config_reference.py checks it is current. -->
 
