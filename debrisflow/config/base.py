@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict
 
-G_DEFAULT = 9.81
+G_DEFAULT = 9.81  # m/s^2: the default gravity
 
 
 #: Sane bounds of a case's magnitudes: beyond them no debris flow is meant, and the

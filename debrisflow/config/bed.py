@@ -9,6 +9,7 @@ from pydantic import Field, StrictBool, StrictInt, field_validator, model_valida
 
 from .base import Strict
 
+
 class HorizontalBed(Strict):
     type: Literal["horizontal"] = Field("horizontal", description="A flat, horizontal bed (z = 0).")
 

@@ -11,6 +11,7 @@ from pydantic import Field, StrictBool, field_validator, model_validator
 
 from .base import MAX_HEIGHT, MAX_SPEED, Strict
 
+
 class Interval(Strict):
     shape: Literal["interval"] = Field(description="1D interval [x_min, x_max] (m).")
     x_min: float = Field(description="Left end (m). Required.")
