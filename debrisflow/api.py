@@ -314,10 +314,10 @@ def _run_staged(loaded: LoadedCase, rundir, run_id: str, setup, progress: bool) 
     """The run inside its prepared staging folder (see _run)."""
     from debrisflow import run_loop
     from debrisflow.io import SnapshotWriter
-    from debrisflow.threads import first_choice
     from debrisflow.io.snapshots import OutputBusyError, OutputWriteError
     from debrisflow.logs import ProgressLog
     from debrisflow.progress import ProgressDisplay
+    from debrisflow.threads import first_choice
 
     case = loaded.case
     out = rundir.out
