@@ -90,6 +90,9 @@ def run_member(payload: dict, inputs: Optional[Dict[str, bytes]] = None) -> dict
     if stopped(token):  # queued when its ensemble was interrupted: not started
         return {"id": payload["id"], "status": "not_run", "message": "not started (the ensemble was interrupted)",
                 "files": {}, "summary": {}, "attempt": payload.get("attempt", 1), "wall_s": 0.0}
+    # Dask's nanny starts its workers with MALLOC_TRIM_THRESHOLD_ set, which freezes glibc's mmap
+    # threshold: every array above 128 kB is then mapped and its pages zeroed afresh at every step.
+    # tune() has glibc keep freed memory again (process.keep_freed_memory), in any worker.
     process.tune()
     t0 = time.perf_counter()
     work = pathlib.Path(tempfile.mkdtemp(prefix=f"debrisflow-member-{payload['id']}-"))
