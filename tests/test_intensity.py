@@ -145,3 +145,21 @@ def test_a_runs_intensity_follows_its_case(tmp_path):
     none = api.run_case(api.load_case(case, quick + ["output.intensity=null"]), output=tmp_path / "b", progress=False)
     assert none.status == "complete" and not (tmp_path / "b" / "rasters" / "intensity_class.tif").exists()
     assert (tmp_path / "b" / "rasters" / "max_flow_depth.tif").exists()
+
+
+def test_the_class_map_uses_the_schemes_colours_and_labels():
+    """ensemble maps: intensity_class.png draws class k in the scheme's k-th
+    colour (as the GeoTIFF's colour table) with one legend entry per class,
+    highest first."""
+    from matplotlib.figure import Figure
+
+    from debrisflow.ensemble.maps import _draw_classes
+
+    ax = Figure().add_subplot()
+    v = np.array([[1.0, 2.0], [np.nan, 1.0]])
+    _draw_classes(ax, v, (0, 2, 0, 2), DEFAULT_SCHEME)
+    im = ax.get_images()[0]
+    for k, c in enumerate(DEFAULT_SCHEME.classes, start=1):
+        assert tuple(round(255 * x) for x in im.cmap(im.norm(k))[:3]) == tuple(c.colour)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == [c.label for c in DEFAULT_SCHEME.classes][::-1]

@@ -62,16 +62,22 @@ def draw_maps(p, tifs, roc_rows, rows) -> List[pathlib.Path]:
         ax = fig.add_subplot()
         if shade is not None:
             ax.imshow(shade, cmap="gray", extent=extent, vmin=0, vmax=1)
-        im = ax.imshow(v, extent=extent, cmap="magma_r" if stem.startswith("exceedance") else "viridis",
-                       vmin=0.0 if stem.startswith("exceedance") else None,
-                       vmax=1.0 if stem.startswith("exceedance") else None, alpha=0.85, interpolation="nearest")
+        scheme = p.ens.spec.products.intensity if stem == "intensity_class" else None
+        if scheme is not None:  # classes: the class raster's own colours, one legend entry each
+            _draw_classes(ax, v, extent, scheme)
+        else:
+            im = ax.imshow(v, extent=extent, cmap="magma_r" if stem.startswith("exceedance") else "viridis",
+                           vmin=0.0 if stem.startswith("exceedance") else None,
+                           vmax=1.0 if stem.startswith("exceedance") else None, alpha=0.85,
+                           interpolation="nearest")
         if release is not None and release.any():
             ax.contour(release.astype(float), levels=[0.5], colors="cyan", linewidths=1.0, extent=extent,
                        origin="upper")
         if p.observed is not None:
             ax.contour(p.observed.astype(float), levels=[0.5], colors="red", linewidths=1.0, extent=extent,
                        origin="upper")
-        fig.colorbar(im, ax=ax, label=description(t).split(":")[0][:60])
+        if scheme is None:
+            fig.colorbar(im, ax=ax, label=description(t).split(":")[0][:60])
         ax.set_title(f"{stem} ({sum(r['status'] in OK for r in rows)} members)")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
@@ -89,6 +95,22 @@ def draw_maps(p, tifs, roc_rows, rows) -> List[pathlib.Path]:
         out.append(_save(fig, p.out / "roc.png"))
     out += _calibration_plot(p, rows)
     return out
+
+
+def _draw_classes(ax, v, extent, scheme) -> None:
+    """Class values 1..K in the scheme's colours (as the GeoTIFF's colour
+    table and its .qml), with a legend of the class labels."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    from debrisflow.hazard.intensity import class_colours, class_names
+
+    colours = [tuple(c / 255.0 for c in rgb) for rgb in class_colours(scheme)]
+    k = len(colours)
+    ax.imshow(v, extent=extent, cmap=ListedColormap(colours), norm=BoundaryNorm(np.arange(0.5, k + 1.0), k),
+              alpha=0.85, interpolation="nearest")
+    ax.legend(handles=[Patch(facecolor=c, label=n) for c, n in zip(colours, class_names(scheme))][::-1],
+              loc="upper right", fontsize=7, title=scheme.name, title_fontsize=7)
 
 
 def _calibration_plot(p, rows) -> List[pathlib.Path]:
