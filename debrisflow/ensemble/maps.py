@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import pathlib
+import textwrap
 from typing import List, Optional
 
 import numpy as np
@@ -51,6 +52,8 @@ def draw_maps(p, tifs, roc_rows, rows) -> List[pathlib.Path]:
     shade = hillshade(p.elevation, p.grid.dx) if p.elevation is not None else None
     b = p.grid.bounds
     extent = (b[0], b[2], b[1], b[3])
+    # the figure follows the grid's shape (an elongated DTM in an 8 x 6 in frame left two thirds white)
+    size = (8.0, float(np.clip(6.0 * (b[3] - b[1]) / max(b[2] - b[0], 1e-9) + 1.4, 3.0, 9.0)))
     release = _release_union(p)
     for stem in MAP_PRODUCTS:
         t = by_stem.get(stem)
@@ -58,7 +61,7 @@ def draw_maps(p, tifs, roc_rows, rows) -> List[pathlib.Path]:
             continue
         v = read_product(t, p.grid)
         v = np.where(np.nan_to_num(v, nan=0.0) > 0, v, np.nan)
-        fig = Figure(figsize=(8, 6))
+        fig = Figure(figsize=size, layout="constrained")
         ax = fig.add_subplot()
         if shade is not None:
             ax.imshow(shade, cmap="gray", extent=extent, vmin=0, vmax=1)
@@ -77,7 +80,8 @@ def draw_maps(p, tifs, roc_rows, rows) -> List[pathlib.Path]:
             ax.contour(p.observed.astype(float), levels=[0.5], colors="red", linewidths=1.0, extent=extent,
                        origin="upper")
         if scheme is None:
-            fig.colorbar(im, ax=ax, label=description(t).split(":")[0][:60])
+            label = "\n".join(textwrap.wrap(description(t).split(":")[0][:80], 36))  # fits a short map
+            fig.colorbar(im, ax=ax, label=label)
         ax.set_title(f"{stem} ({sum(r['status'] in OK for r in rows)} members)")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
