@@ -118,8 +118,7 @@ class ThreadTuner:
         first, other = self._order
         if self.current != other or len(self._times[other]) < self.ABORT_AFTER or not self._times[first]:
             return False
-        mean = (lambda v: sum(v) / len(v))
-        return mean(self._times[other]) >= self.ABORT_RATIO * mean(self._times[first])
+        return _mean(self._times[other]) >= self.ABORT_RATIO * _mean(self._times[first])
 
     def _start_trial(self, particles: int, changed: bool) -> None:
         if changed:
@@ -136,7 +135,7 @@ class ThreadTuner:
             numba.set_num_threads(self.current)
             self._left, self._skip = self.TRIAL, 1
             return
-        means = {k: (sum(v) / len(v) if v else float("inf")) for k, v in self._times.items()}
+        means = {k: _mean(v) for k, v in self._times.items()}
         first, other = self._order
         best = other if means[other] < (1.0 - self.MARGIN) * means[first] else first
         self._retry = self.RETRY if best != first else min(2 * self._retry, self.RETRY_MAX)
@@ -151,3 +150,8 @@ class ThreadTuner:
     def as_dict(self) -> dict:
         """{steps on each thread count, the trials} for RunStats."""
         return {"steps_on": {str(k): v for k, v in sorted(self.steps_on.items())}, "trials": list(self.trials)}
+
+
+def _mean(times: List[float]) -> float:
+    """Mean step time (s); +inf for no timed step (never the faster)."""
+    return sum(times) / len(times) if times else float("inf")
