@@ -1,10 +1,11 @@
 """How many Numba threads a run's steps use.
 
 ``numerics.threads`` > 0 is used as given (at most the cores). At 0
-(automatic) the run starts from a rule of thumb, :func:`first_choice`, and on
-more than one core a :class:`ThreadTuner` then times the run's own steps on
-one thread and on all cores and keeps the faster, trying again from time to
-time as the flow spreads, splits or entrains. This changes no result: the
+(automatic) the run starts from a rule of thumb, :func:`first_choice`: one
+thread below SERIAL_BELOW particles, where it stays, else all cores, and
+then a :class:`ThreadTuner` times the run's own steps on one thread and on
+all cores and keeps the faster, trying again from time to time as the flow
+spreads, splits or entrains. This changes no result: the
 kernels give the same numbers on any number of threads (each parallel loop
 writes its own slots, its only reduction is a maximum, and the transpose's
 blocks are placed in a fixed order); tests/test_numerics_units.py checks the
@@ -89,11 +90,17 @@ class ThreadTuner:
 
     @classmethod
     def for_run(cls, setup) -> Optional["ThreadTuner"]:
-        """A tuner for an automatic run on more than one core, else None."""
+        """A tuner for an automatic run that starts on all of more than one
+        core, else None. A run below SERIAL_BELOW stays on one thread: it is
+        not offered more (Ctrl-C during a run on two threads can still end it
+        by a segmentation fault or without marking its file, 1 in 6 at
+        tests/test_results_isolation.py's Ctrl-C test with threads 2, before
+        this tuner too; small runs stay clear of it)."""
         pool = numba.config.NUMBA_NUM_THREADS
         if setup.threads > 0 or pool < 2:
             return None
-        return cls(first_choice(setup), pool)
+        start = first_choice(setup)
+        return cls(start, pool) if start > 1 else None
 
     def step(self, seconds: float, particles: int, step: int, timed: bool = True,
              remaining: float = float("inf")) -> None:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from debrisflow import api
-from debrisflow.threads import ThreadTuner
+from debrisflow.threads import SERIAL_BELOW, ThreadTuner
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "cases" / "terrain" / "sham_tseng_like.yaml"
@@ -104,13 +104,23 @@ def test_tuner_cuts_a_hopeless_half_short_and_skips_short_runs(restore_threads):
     assert short.trials == [] and short.as_dict()["steps_on"] == {"1": 100}
 
 
-def test_no_tuner_when_threads_are_given_or_one_core(monkeypatch):
+def test_no_tuner_when_threads_are_given_one_core_or_a_small_run(monkeypatch):
+    """No tuner for numerics.threads > 0, on one core, or for a run that
+    starts on one thread (below SERIAL_BELOW: it stays there); one that
+    starts on all cores."""
+    class P:
+        n = 600
+
     class S:
         threads, dim = 1, 2
-        phases = {}
+        phases = {"solid": P}
 
     assert ThreadTuner.for_run(S) is None
     S.threads = 0
+    monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", 2)
+    assert ThreadTuner.for_run(S) is None  # 600 < SERIAL_BELOW[2]
+    P.n = SERIAL_BELOW[2]
+    assert ThreadTuner.for_run(S).current == 2
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", 1)
     assert ThreadTuner.for_run(S) is None
 
@@ -129,6 +139,7 @@ def test_switching_threads_mid_run_changes_no_result(tmp_path, monkeypatch, rest
     monkeypatch.setattr(ThreadTuner, "RETRY", 3)
     monkeypatch.setattr(ThreadTuner, "RETRY_MAX", 3)
     monkeypatch.setattr(ThreadTuner, "MIN_REMAINING", 0)
+    monkeypatch.setitem(SERIAL_BELOW, 2, 0)  # start on two threads (830 particles would start, and stay, on one)
     auto = api.run_case(api.load_case(CASE, common + ["numerics.threads=0"]), output=tmp_path / "auto",
                         progress=False)
     assert one.status == auto.status == "complete"

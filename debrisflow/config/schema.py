@@ -336,9 +336,9 @@ class Numerics(Strict):
         True, description="Scale initial volumes so the summed height equals the intended one on the lattice. Default true."
     )
     threads: StrictInt = Field(
-        0, ge=0, description="Numba threads; 0 = automatic: the run times its own steps on one thread and on all "
-        "cores and keeps the faster, trying again as the flow changes (it starts on one below 1,000 particles in 2D "
-        "and 4,000 in 1D, else on all cores); the results are the same on any count. Default 0."
+        0, ge=0, description="Numba threads; 0 = automatic: one below 1,000 particles in 2D and 4,000 in 1D; above, "
+        "the run starts on all cores, times its own steps on one thread and on all cores and keeps the faster, "
+        "trying again as the flow changes; the results are the same on any count. Default 0."
     )
 
     @field_validator("cfl")
